@@ -1,0 +1,41 @@
+//! The shared-memory bus of proprio: the iceoryx2 payload types every process exchanges, the
+//! service names they live under, and thin publisher/subscriber helpers for a 1 kHz loop.
+//!
+//! ```no_run
+//! use std::time::Duration;
+//! use proprio_bus::{Bus, State, Topic, Wake};
+//!
+//! # fn main() -> Result<(), proprio_bus::BusError> {
+//! let bus = Bus::named("proprio", "observer", Wake::Event)?;
+//! let states = bus.subscriber::<State>(Topic::State)?;
+//! if let Some(state) = states.wait(Duration::from_millis(10))? {
+//!     println!("seq {} θ {:?}", state.seq, state.theta);
+//! }
+//! # Ok(())
+//! # }
+//! ```
+//!
+//! Modules: [`payload`] (message types), [`names`] (topics and service names), [`bus`] (the
+//! per-process handle and its settings), [`pubsub`] (the ports), [`clock`] (the shared clock),
+//! [`error`].
+
+pub mod bus;
+pub mod clock;
+pub mod error;
+pub mod names;
+pub mod payload;
+pub mod pubsub;
+
+pub use bus::{cleanup_dead_nodes, dead_node_pids, qos, Bus, CleanupReport, Wake};
+pub use clock::monotonic_ns;
+pub use error::{BusError, IceoryxError};
+pub use names::{service_name, validate_prefix, ServiceNames, Topic, MAX_PREFIX_LEN};
+pub use payload::{
+    motor_index, Command, LatencyStats, LinkHealth, State, LEG_FL, LEG_FR, LEG_RL, LEG_RR,
+    NUM_LEGS, NUM_MOTORS,
+};
+pub use pubsub::{Payload, Publisher, Subscriber};
+
+/// The iceoryx2 version the bus is built on, for what it does not wrap (e.g. `WaitSet`), so that
+/// other crates need no dependency of their own that could drift.
+pub use iceoryx2;

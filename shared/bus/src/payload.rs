@@ -1,0 +1,183 @@
+//! The messages exchanged over shared memory, defined once for every process.
+//!
+//! Each type is `#[repr(C)]`, plain old data (no pointers, no heap) and carries an explicit
+//! iceoryx2 type name, so a publisher and a subscriber built from different crates still agree on
+//! the service's payload type. iceoryx2 compares type name, size and alignment when a service
+//! is opened: changing a payload's layout makes a stale peer fail to connect instead of reading
+//! garbage (a layout change that keeps the size, e.g. reordering fields, is *not* detected — keep
+//! all processes built from the same commit).
+//!
+//! Flags are `u8` rather than `bool`: a `bool` holding anything but 0 or 1 is undefined behaviour,
+//! and the bytes come from another process.
+//!
+//! Motor arrays are indexed `2 * leg + j` ([`motor_index`]), legs 0 FL, 1 FR, 2 RL, 3 RR, and
+//! `j = 0` for θ0, `j = 1` for θ1, in the model frame of MODEL.md.
+
+use iceoryx2::prelude::ZeroCopySend;
+
+/// Number of legs.
+pub const NUM_LEGS: usize = 4;
+/// Number of motors (two per leg).
+pub const NUM_MOTORS: usize = 2 * NUM_LEGS;
+
+/// Leg index of the front-left leg.
+pub const LEG_FL: usize = 0;
+/// Leg index of the front-right leg.
+pub const LEG_FR: usize = 1;
+/// Leg index of the rear-left leg.
+pub const LEG_RL: usize = 2;
+/// Leg index of the rear-right leg.
+pub const LEG_RR: usize = 3;
+
+/// Index into the 8-motor arrays of motor `joint` (0 for θ0, 1 for θ1) of `leg` (0..4).
+pub const fn motor_index(leg: usize, joint: usize) -> usize {
+    2 * leg + joint
+}
+
+/// One decoded board frame, published by the gateway at the board's rate (1 kHz).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("proprio::State")]
+pub struct State {
+    /// Board frame sequence number.
+    pub seq: u64,
+    /// Board clock when the frame was sampled, µs.
+    pub board_time_us: u64,
+    /// Model angles of the 8 motors, rad, index [`motor_index`].
+    pub theta: [f64; NUM_MOTORS],
+    /// Model angular rates of the 8 motors, rad/s, index [`motor_index`].
+    pub dtheta: [f64; NUM_MOTORS],
+    /// Motor supply voltage, V.
+    pub supply_v: f64,
+    /// IMU orientation (roll, pitch, yaw), rad.
+    pub imu_orientation: [f64; 3],
+    /// IMU angular rates (roll, pitch, yaw), rad/s.
+    pub imu_rate: [f64; 3],
+    /// IMU acceleration in the body frame (x, y, z), m/s².
+    pub imu_accel: [f64; 3],
+    /// The board's status bits, as sent by the board (meaning owned by the wire crate).
+    pub board_status: u32,
+    /// Sequence of the last command the board applied (for round-trip time).
+    pub last_command_seq: u32,
+    /// Host `CLOCK_MONOTONIC` when the frame was decoded, ns ([`crate::monotonic_ns`]).
+    pub received_ns: u64,
+}
+
+impl Default for State {
+    fn default() -> Self {
+        Self {
+            seq: 0,
+            board_time_us: 0,
+            theta: [0.0; NUM_MOTORS],
+            dtheta: [0.0; NUM_MOTORS],
+            supply_v: 0.0,
+            imu_orientation: [0.0; 3],
+            imu_rate: [0.0; 3],
+            imu_accel: [0.0; 3],
+            board_status: 0,
+            last_command_seq: 0,
+            received_ns: 0,
+        }
+    }
+}
+
+/// A motor command, from behavior (or any command source) to the gateway.
+///
+/// The default is the safe command: zero PWM, drivers disarmed.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("proprio::Command")]
+pub struct Command {
+    /// Sequence number chosen by the command source.
+    pub seq: u64,
+    /// PWM duty per motor in [-1, 1], model frame, index [`motor_index`].
+    pub pwm: [f64; NUM_MOTORS],
+    /// 1 = motor drivers enabled, 0 = disabled. Any other value is treated as disabled.
+    pub arm: u8,
+    /// 1 = also clear the board's latched watchdog timeout (re-arm after a link loss). Set
+    /// deliberately by the command source: the gateway never re-arms the board on its own.
+    pub rearm: u8,
+    /// `State::seq` of the state this command was computed from.
+    pub state_seq: u64,
+    /// Host `CLOCK_MONOTONIC` when the command was computed, ns ([`crate::monotonic_ns`]).
+    pub computed_ns: u64,
+}
+
+impl Command {
+    /// True if the command asks for the drivers to be enabled (`arm == 1`).
+    pub fn is_armed(&self) -> bool {
+        self.arm == 1
+    }
+
+    /// True if the command asks to clear a latched board timeout (`rearm == 1`).
+    pub fn is_rearm(&self) -> bool {
+        self.rearm == 1
+    }
+}
+
+impl Default for Command {
+    fn default() -> Self {
+        Self {
+            seq: 0,
+            pwm: [0.0; NUM_MOTORS],
+            arm: 0,
+            rearm: 0,
+            state_seq: 0,
+            computed_ns: 0,
+        }
+    }
+}
+
+/// Summary of a latency distribution, µs.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[type_name("proprio::LatencyStats")]
+pub struct LatencyStats {
+    /// Median, µs.
+    pub p50: f64,
+    /// 99th percentile, µs.
+    pub p99: f64,
+    /// 99.9th percentile, µs.
+    pub p999: f64,
+    /// Maximum, µs.
+    pub max: f64,
+    /// Number of samples the statistics are computed from.
+    pub count: u64,
+}
+
+/// Serial link statistics, published by the gateway periodically (e.g. every 100 ms).
+///
+/// Counters are cumulative since the gateway started.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[type_name("proprio::LinkHealth")]
+pub struct LinkHealth {
+    /// Frames decoded and accepted.
+    pub frames_ok: u64,
+    /// Frames dropped for a CRC mismatch.
+    pub crc_errors: u64,
+    /// Frames dropped because they did not decode (bad COBS, wrong length for their kind).
+    pub malformed: u64,
+    /// Frames dropped for exceeding the maximum frame size.
+    pub oversize: u64,
+    /// Frames dropped for an unknown kind byte.
+    pub unknown_kind: u64,
+    /// Times the decoder had to skip bytes to find the next frame start.
+    pub resyncs: u64,
+    /// Missing board sequence numbers (sum of all gaps).
+    pub seq_gaps: u64,
+    /// State frames repeating the previous sequence number (not republished).
+    pub duplicates: u64,
+    /// Command frames written to the board.
+    pub commands_sent: u64,
+    /// Command frames sent as zero PWM because no fresh command arrived in time.
+    pub commands_zeroed_by_timeout: u64,
+    /// The board's last reported status bits.
+    pub board_status: u32,
+    /// 1 while the serial port is open, 0 otherwise.
+    pub port_open: u8,
+    /// Command sent → board reports it applied (via `last_command_seq`), µs.
+    pub round_trip_us: LatencyStats,
+    /// State frame received → next command frame written, µs.
+    pub frame_in_to_out_us: LatencyStats,
+}

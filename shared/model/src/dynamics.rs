@@ -1,0 +1,173 @@
+//! Leg dynamics, paper eq. 1: `M(θ)·θ̈ + C(θ, θ̇)·θ̇ + N(θ, θ̇) = τ + Jᵀ·F`, and the reduced
+//! model of eq. 8, `M(θ)·θ̈ + G(θ) = τ + Jᵀ·F`.
+//!
+//! From the Lagrangian of MODEL.md: the upper links and rotors turn about the hip
+//! (`I_u = I1 + m1·(l1/2)² + Jr` each); each lower link i has its centre `c_i = (K_i + P)/2`
+//! and angle `β_i`. So `M = diag(I_u) + Σ_i m2·J_ciᵀ·J_ci + I2·∇β_i·∇β_iᵀ`, the Hessian of
+//! `T = ½·θ̇ᵀ·M·θ̇`; `C_jl = Σ_k Γ_jlk·θ̇_k` with the Christoffel symbols
+//! `Γ_jlk = ½(∂M_jl/∂θk + ∂M_jk/∂θl − ∂M_lk/∂θj)`; `G = ∂V/∂θ` with
+//! `V = −Σ_i (m1·g_b·c_ui + m2·g_b·c_li)`.
+
+use crate::friction;
+use crate::kinematics::{LegCurvature, LegKinematics};
+use crate::{gravity_in_leg_frame, LegParams, LegState, Mat2, Vec2};
+
+/// Mass matrix `M(θ)`: symmetric positive definite.
+pub fn mass_matrix(p: &LegParams, k: &LegKinematics) -> Mat2 {
+    let iu = p.upper_inertia_about_hip();
+    let mut m = Mat2::new(iu, 0.0, 0.0, iu);
+    for i in 0..2 {
+        let jc = k.lower_com_jacobian(p, i);
+        m += p.m2 * jc.transpose() * jc + p.i2 * k.dbeta[i] * k.dbeta[i].transpose();
+    }
+    m
+}
+
+/// `∂M/∂θk` for k = 0, 1.
+pub fn mass_matrix_derivative(p: &LegParams, k: &LegKinematics) -> [Mat2; 2] {
+    let curv = LegCurvature::new(p, k);
+    let mut dm = [Mat2::zeros(); 2];
+    for i in 0..2 {
+        let jc = k.lower_com_jacobian(p, i);
+        for (kk, dmk) in dm.iter_mut().enumerate() {
+            // Column j of ∂J_ci/∂θk is ∂²c_i/∂θj∂θk.
+            let djc = Mat2::from_columns(&[
+                curv.lower_com_hessian(p, k, i, 0, kk),
+                curv.lower_com_hessian(p, k, i, 1, kk),
+            ]);
+            let dg = curv.ddbeta[i].column(kk).into_owned();
+            let g = k.dbeta[i];
+            *dmk += p.m2 * (djc.transpose() * jc + jc.transpose() * djc)
+                + p.i2 * (dg * g.transpose() + g * dg.transpose());
+        }
+    }
+    dm
+}
+
+/// Coriolis matrix `C(θ, θ̇)` from the Christoffel symbols of `M`, so that `Ṁ − 2C` is
+/// skew-symmetric.
+pub fn coriolis_matrix(p: &LegParams, k: &LegKinematics, dtheta: Vec2) -> Mat2 {
+    coriolis_from_derivative(&mass_matrix_derivative(p, k), dtheta)
+}
+
+fn coriolis_from_derivative(dm: &[Mat2; 2], dtheta: Vec2) -> Mat2 {
+    let mut c = Mat2::zeros();
+    for j in 0..2 {
+        for l in 0..2 {
+            for kk in 0..2 {
+                let gamma = 0.5 * (dm[kk][(j, l)] + dm[l][(j, kk)] - dm[j][(l, kk)]);
+                c[(j, l)] += gamma * dtheta[kk];
+            }
+        }
+    }
+    c
+}
+
+/// Gravity torque `G = ∂V/∂θ` for body pitch `pitch` (the gravity part of N).
+pub fn gravity(p: &LegParams, k: &LegKinematics, pitch: f64) -> Vec2 {
+    let gb = gravity_in_leg_frame(p.g, pitch);
+    let mut g = Vec2::zeros();
+    for i in 0..2 {
+        // Upper link i moves only with θ_i: ∂c_ui/∂θ_i = (l1/2)·w(θ_i).
+        g[i] -= p.m1 * 0.5 * p.l1 * k.w_theta[i].dot(&gb);
+        g -= p.m2 * k.lower_com_jacobian(p, i).transpose() * gb;
+    }
+    g
+}
+
+/// Joint viscous friction at the two knees and the toe, as the generalized force `∂D/∂θ̇` of
+/// the dissipation function `D = ½·b_j·[Σ_i (β̇_i − θ̇_i)² + (β̇_0 − β̇_1)²]`. Returns the
+/// damping matrix `B_j` with `∂D/∂θ̇ = B_j·θ̇`.
+pub fn joint_damping(p: &LegParams, k: &LegKinematics) -> Mat2 {
+    let knee0 = k.dbeta[0] - Vec2::new(1.0, 0.0);
+    let knee1 = k.dbeta[1] - Vec2::new(0.0, 1.0);
+    let toe = k.dbeta[0] - k.dbeta[1];
+    p.b_j * (knee0 * knee0.transpose() + knee1 * knee1.transpose() + toe * toe.transpose())
+}
+
+/// Kinetic and gravitational potential energy of the leg (hip at height 0).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Energy {
+    pub kinetic: f64,
+    pub potential: f64,
+}
+
+impl Energy {
+    pub fn total(&self) -> f64 {
+        self.kinetic + self.potential
+    }
+}
+
+/// `T = ½·θ̇ᵀ·M·θ̇` and `V = −Σ_i (m1·g_b·c_ui + m2·g_b·c_li)`.
+pub fn energy(p: &LegParams, s: &LegState, pitch: f64) -> Energy {
+    let k = LegKinematics::new(p, s.theta);
+    let kinetic = 0.5 * s.dtheta.dot(&(mass_matrix(p, &k) * s.dtheta));
+    let gb = gravity_in_leg_frame(p.g, pitch);
+    let potential = -(0..2)
+        .map(|i| p.m1 * gb.dot(&k.upper_com(p, i)) + p.m2 * gb.dot(&k.lower_com(i)))
+        .sum::<f64>();
+    Energy { kinetic, potential }
+}
+
+/// The result of a forward-dynamics evaluation.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Accel {
+    /// `θ̈`, rad/s².
+    pub ddtheta: Vec2,
+    /// Motors held by static friction in this evaluation (their `θ̈` is 0).
+    pub stuck: [bool; 2],
+    /// For each motor, the torque static friction would have to supply to keep it at rest given
+    /// the other motor's motion; the integrators stop a motor whose rate crosses zero only where
+    /// `|hold| ≤ τ_s`.
+    pub hold: Vec2,
+}
+
+/// Full forward dynamics, paper eq. 1: `θ̈ = M⁻¹(τ + Jᵀ·F − C·θ̇ − N)` with
+/// `N = G + motor friction + joint friction`. `tau` is the motors' electromagnetic torque
+/// (see [`crate::motor::motor_torque`]), `toe_force` the external force on the toe in the leg
+/// frame, N.
+pub fn forward_dynamics(
+    p: &LegParams,
+    s: &LegState,
+    tau: Vec2,
+    toe_force: Vec2,
+    pitch: f64,
+) -> Accel {
+    let k = LegKinematics::new(p, s.theta);
+    let m = mass_matrix(p, &k);
+    let c = coriolis_matrix(p, &k, s.dtheta);
+    let n_smooth = gravity(p, &k, pitch)
+        + joint_damping(p, &k) * s.dtheta
+        + friction::motor_viscous(p, s.dtheta);
+    // Everything but the motors' Coulomb and static friction, which depends on it.
+    let h = tau + k.jacobian().transpose() * toe_force - c * s.dtheta - n_smooth;
+    friction::resolve(p, &m, h, s.dtheta)
+}
+
+/// Reduced forward dynamics, paper eq. 8: `θ̈ = M⁻¹(τ + Jᵀ·F − G)`: no Coriolis, no friction.
+pub fn forward_dynamics_reduced(
+    p: &LegParams,
+    s: &LegState,
+    tau: Vec2,
+    toe_force: Vec2,
+    pitch: f64,
+) -> Accel {
+    let k = LegKinematics::new(p, s.theta);
+    let m = mass_matrix(p, &k);
+    let h = tau + k.jacobian().transpose() * toe_force - gravity(p, &k, pitch);
+    Accel {
+        ddtheta: solve_spd(&m, h),
+        stuck: [false; 2],
+        hold: h,
+    }
+}
+
+/// Solves `M·x = b` for the 2×2 mass matrix by Cramer's rule. `M` is positive definite for any
+/// validated parameters (`I_u > 0` on the diagonal), so the determinant is positive.
+pub fn solve_spd(m: &Mat2, b: Vec2) -> Vec2 {
+    let det = m[(0, 0)] * m[(1, 1)] - m[(0, 1)] * m[(1, 0)];
+    Vec2::new(
+        (m[(1, 1)] * b[0] - m[(0, 1)] * b[1]) / det,
+        (m[(0, 0)] * b[1] - m[(1, 0)] * b[0]) / det,
+    )
+}

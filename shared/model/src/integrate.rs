@@ -1,0 +1,191 @@
+//! Fixed-step integration of one leg driven by PWM, supply voltage and an external toe force:
+//! semi-implicit (symplectic) Euler and classic RK4, for the full or the reduced model.
+//!
+//! The PWM, voltage, toe force and pitch are held over the step (zero-order hold, as the
+//! board applies them). Stick–slip (see [`crate::friction`]) adds two rules at the step's end:
+//! a motor held by static friction keeps a rate of exactly zero, and a motor whose rate
+//! changes sign inside the step is stopped there when static friction could hold it —
+//! otherwise kinetic friction would make it chatter around zero. Stopping is an inelastic
+//! impulse on that motor alone (see `stop_motors`), so it only ever removes energy.
+
+use crate::dynamics::{forward_dynamics, forward_dynamics_reduced, mass_matrix, Accel};
+use crate::friction::has_dry_friction;
+use crate::kinematics::LegKinematics;
+use crate::motor::motor_torque;
+use crate::{LegParams, LegState, Vec2};
+
+/// Which leg model to integrate.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum ModelKind {
+    /// Paper eq. 1: Coriolis, gravity, motor and joint friction.
+    #[default]
+    Full,
+    /// Paper eq. 8: `M·θ̈ + G = τ`.
+    Reduced,
+}
+
+/// Fixed-step integration scheme.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Integrator {
+    /// `θ̇' = θ̇ + θ̈·dt`, `θ' = θ + θ̇'·dt`: one evaluation per step, energy-stable.
+    SemiImplicitEuler,
+    /// Classic fourth-order Runge–Kutta: four evaluations per step.
+    #[default]
+    Rk4,
+}
+
+/// How the motors are driven.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Actuation {
+    /// Through the motor model (eqs. 2–4): PWM acting on the two motors (after the actuation
+    /// delay), in [−1, 1], at the measured supply voltage (V). Zero PWM still brakes the
+    /// motors through their back-EMF.
+    Pwm { pwm: Vec2, voltage: f64 },
+    /// Motor torques imposed directly, N·m; `Torque(0)` is an open circuit (drivers off).
+    Torque(Vec2),
+}
+
+impl Actuation {
+    /// The motors' electromagnetic torque at rate `dtheta`.
+    pub fn torque(&self, p: &LegParams, dtheta: Vec2) -> Vec2 {
+        match *self {
+            Actuation::Pwm { pwm, voltage } => motor_torque(p, pwm, voltage, dtheta),
+            Actuation::Torque(tau) => tau,
+        }
+    }
+}
+
+/// What drives the leg during a step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Drive {
+    pub actuation: Actuation,
+    /// External force on the toe in the leg frame, N.
+    pub toe_force: Vec2,
+    /// Body pitch, rad (nose-up positive).
+    pub pitch: f64,
+}
+
+impl Drive {
+    /// PWM at a supply voltage, no toe force, level body.
+    pub fn pwm(pwm: Vec2, voltage: f64) -> Self {
+        Self {
+            actuation: Actuation::Pwm { pwm, voltage },
+            toe_force: Vec2::zeros(),
+            pitch: 0.0,
+        }
+    }
+
+    /// Imposed motor torques, no toe force, level body.
+    pub fn torque(tau: Vec2) -> Self {
+        Self {
+            actuation: Actuation::Torque(tau),
+            toe_force: Vec2::zeros(),
+            pitch: 0.0,
+        }
+    }
+
+    pub fn with_toe_force(mut self, toe_force: Vec2) -> Self {
+        self.toe_force = toe_force;
+        self
+    }
+
+    pub fn with_pitch(mut self, pitch: f64) -> Self {
+        self.pitch = pitch;
+        self
+    }
+}
+
+/// `θ̈` of the chosen model at state `s` under `drive`.
+pub fn acceleration(p: &LegParams, model: ModelKind, s: &LegState, drive: &Drive) -> Accel {
+    let tau = drive.actuation.torque(p, s.dtheta);
+    match model {
+        ModelKind::Full => forward_dynamics(p, s, tau, drive.toe_force, drive.pitch),
+        ModelKind::Reduced => forward_dynamics_reduced(p, s, tau, drive.toe_force, drive.pitch),
+    }
+}
+
+/// Advances the leg by one step `dt`.
+pub fn step(
+    p: &LegParams,
+    model: ModelKind,
+    integrator: Integrator,
+    s: &LegState,
+    drive: &Drive,
+    dt: f64,
+) -> LegState {
+    let mut first = acceleration(p, model, s, drive);
+    let mut start = *s;
+    let s = &mut start;
+    if first
+        .stuck
+        .iter()
+        .zip(s.dtheta.iter())
+        .any(|(&stuck, &rate)| stuck && rate != 0.0)
+    {
+        // A held motor creeping below the stick threshold is held at exactly zero.
+        stop_motors(p, s, first.stuck);
+        first = acceleration(p, model, s, drive);
+    }
+    let mut next = match integrator {
+        Integrator::SemiImplicitEuler => {
+            let dtheta = s.dtheta + first.ddtheta * dt;
+            LegState::new(s.theta + dtheta * dt, dtheta)
+        }
+        Integrator::Rk4 => rk4(p, model, s, drive, dt, first.ddtheta),
+    };
+    if model == ModelKind::Full && has_dry_friction(p) {
+        let stop = [0, 1].map(|i| {
+            let crossed = s.dtheta[i] != 0.0 && next.dtheta[i].signum() != s.dtheta[i].signum();
+            crossed && !first.stuck[i] && first.hold[i].abs() <= p.tau_s
+        });
+        stop_motors(p, &mut next, stop);
+    }
+    next
+}
+
+/// Stops the motors in `stop` by an impulse on their own coordinates only: the other motor's
+/// generalized momentum `(M·θ̇)_j` is kept, so `θ̇_j += M_ji/M_jj·θ̇_i`. An inelastic stop like
+/// this never adds energy (zeroing `θ̇_i` alone could, through the coupling `M_01`).
+fn stop_motors(p: &LegParams, s: &mut LegState, stop: [bool; 2]) {
+    match stop {
+        [false, false] => {}
+        [true, true] => s.dtheta = Vec2::zeros(),
+        _ => {
+            let i = if stop[0] { 0 } else { 1 };
+            let j = 1 - i;
+            if s.dtheta[i] != 0.0 {
+                let m = mass_matrix(p, &LegKinematics::new(p, s.theta));
+                s.dtheta[j] += m[(j, i)] / m[(j, j)] * s.dtheta[i];
+                s.dtheta[i] = 0.0;
+            }
+        }
+    }
+}
+
+fn rk4(
+    p: &LegParams,
+    model: ModelKind,
+    s: &LegState,
+    drive: &Drive,
+    dt: f64,
+    a1: Vec2,
+) -> LegState {
+    let at = |th: Vec2, dth: Vec2| acceleration(p, model, &LegState::new(th, dth), drive).ddtheta;
+    let (q1, v1) = (s.dtheta, a1);
+    let (q2, v2) = {
+        let dth = s.dtheta + 0.5 * dt * v1;
+        (dth, at(s.theta + 0.5 * dt * q1, dth))
+    };
+    let (q3, v3) = {
+        let dth = s.dtheta + 0.5 * dt * v2;
+        (dth, at(s.theta + 0.5 * dt * q2, dth))
+    };
+    let (q4, v4) = {
+        let dth = s.dtheta + dt * v3;
+        (dth, at(s.theta + dt * q3, dth))
+    };
+    LegState::new(
+        s.theta + dt / 6.0 * (q1 + 2.0 * q2 + 2.0 * q3 + q4),
+        s.dtheta + dt / 6.0 * (v1 + 2.0 * v2 + 2.0 * v3 + v4),
+    )
+}
