@@ -102,10 +102,7 @@ impl Bus {
         }
         let node = builder
             .create::<ipc::Service>()
-            .map_err(|error| BusError::Node {
-                prefix: prefix.to_owned(),
-                error,
-            })?;
+            .map_err(|error| BusError::Node { prefix: prefix.to_owned(), error })?;
         Ok(Self { node, names, wake })
     }
 
@@ -187,18 +184,13 @@ impl Bus {
             }
             Wake::Spin => None,
         };
-        Ok(Subscriber::new(
-            topic, name, self.wake, subscriber, listener,
-        ))
+        Ok(Subscriber::new(topic, name, self.wake, subscriber, listener))
     }
 
     /// Removes the stale resources of crashed processes' nodes (see [`cleanup_dead_nodes`]).
     pub fn cleanup_dead_nodes(&self) -> CleanupReport {
         let state = self.node.try_cleanup_dead_nodes();
-        CleanupReport {
-            cleaned: state.cleanups,
-            failed: state.failed_cleanups,
-        }
+        CleanupReport { cleaned: state.cleanups, failed: state.failed_cleanups }
     }
 
     fn iceoryx_name(&self, name: &Arc<str>) -> Result<ServiceName, BusError> {

@@ -9,10 +9,7 @@
 /// Never fails on Linux; if the kernel ever refused the call this returns 0 rather than
 /// panicking, which consumers see as an obviously bogus timestamp.
 pub fn monotonic_ns() -> u64 {
-    let mut ts = libc::timespec {
-        tv_sec: 0,
-        tv_nsec: 0,
-    };
+    let mut ts = libc::timespec { tv_sec: 0, tv_nsec: 0 };
     // SAFETY: `ts` is a valid, writable `timespec` that lives for the whole call, and
     // CLOCK_MONOTONIC is a clock id every Linux kernel supports.
     let rc = unsafe { libc::clock_gettime(libc::CLOCK_MONOTONIC, &mut ts) };
@@ -20,9 +17,7 @@ pub fn monotonic_ns() -> u64 {
         return 0;
     }
     // Monotonic time is never negative; the casts cannot lose information.
-    (ts.tv_sec as u64)
-        .saturating_mul(1_000_000_000)
-        .saturating_add(ts.tv_nsec as u64)
+    (ts.tv_sec as u64).saturating_mul(1_000_000_000).saturating_add(ts.tv_nsec as u64)
 }
 
 #[cfg(test)]

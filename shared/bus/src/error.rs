@@ -78,11 +78,7 @@ impl BusError {
         op: &'static str,
         error: impl Into<IceoryxError>,
     ) -> Self {
-        BusError::Service {
-            service: Arc::clone(service),
-            op,
-            error: error.into(),
-        }
+        BusError::Service { service: Arc::clone(service), op, error: error.into() }
     }
 }
 

@@ -25,13 +25,8 @@ pub enum Topic {
 
 impl Topic {
     /// Every topic, in declaration order.
-    pub const ALL: [Topic; 5] = [
-        Topic::State,
-        Topic::Command,
-        Topic::Link,
-        Topic::Residuals,
-        Topic::Behavior,
-    ];
+    pub const ALL: [Topic; 5] =
+        [Topic::State, Topic::Command, Topic::Link, Topic::Residuals, Topic::Behavior];
 
     /// The last path segment of the topic's service name.
     pub const fn name(self) -> &'static str {
@@ -74,10 +69,7 @@ pub const MAX_PREFIX_LEN: usize = MAX_SERVICE_NAME_LEN - 1 - longest_topic_name(
 /// Checks a prefix: 1..=[`MAX_PREFIX_LEN`] bytes of ASCII letters, digits, `-`, `_`, `.` and `/`,
 /// where `/` separates non-empty segments (no leading, trailing or doubled `/`).
 pub fn validate_prefix(prefix: &str) -> Result<(), BusError> {
-    let invalid = |reason: String| BusError::InvalidPrefix {
-        prefix: prefix.to_owned(),
-        reason,
-    };
+    let invalid = |reason: String| BusError::InvalidPrefix { prefix: prefix.to_owned(), reason };
     if prefix.is_empty() {
         return Err(invalid("the prefix must not be empty".into()));
     }
@@ -87,9 +79,8 @@ pub fn validate_prefix(prefix: &str) -> Result<(), BusError> {
             prefix.len()
         )));
     }
-    if let Some(c) = prefix
-        .chars()
-        .find(|c| !(c.is_ascii_alphanumeric() || matches!(c, '-' | '_' | '.' | '/')))
+    if let Some(c) =
+        prefix.chars().find(|c| !(c.is_ascii_alphanumeric() || matches!(c, '-' | '_' | '.' | '/')))
     {
         return Err(invalid(format!(
             "character {c:?} is not allowed (allowed: ASCII letters, digits, '-', '_', '.', '/')"
@@ -153,10 +144,7 @@ mod tests {
 
     #[test]
     fn names_under_prefix() {
-        assert_eq!(
-            service_name("proprio/run-1", Topic::State).unwrap(),
-            "proprio/run-1/state"
-        );
+        assert_eq!(service_name("proprio/run-1", Topic::State).unwrap(), "proprio/run-1/state");
         let names = ServiceNames::new("p").unwrap();
         assert_eq!(names.prefix(), "p");
         assert_eq!(names.get(Topic::Command), "p/command");

@@ -117,14 +117,7 @@ impl Command {
 
 impl Default for Command {
     fn default() -> Self {
-        Self {
-            seq: 0,
-            pwm: [0.0; NUM_MOTORS],
-            arm: 0,
-            rearm: 0,
-            state_seq: 0,
-            computed_ns: 0,
-        }
+        Self { seq: 0, pwm: [0.0; NUM_MOTORS], arm: 0, rearm: 0, state_seq: 0, computed_ns: 0 }
     }
 }
 

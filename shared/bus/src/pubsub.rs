@@ -40,12 +40,7 @@ impl<T: Payload> Publisher<T> {
         publisher: iceoryx2::port::publisher::Publisher<ipc::Service, T, ()>,
         notifier: Notifier<ipc::Service>,
     ) -> Self {
-        Self {
-            topic,
-            service,
-            publisher,
-            notifier,
-        }
+        Self { topic, service, publisher, notifier }
     }
 
     /// The topic this publisher sends on.
@@ -101,13 +96,7 @@ impl<T: Payload> Subscriber<T> {
         subscriber: iceoryx2::port::subscriber::Subscriber<ipc::Service, T, ()>,
         listener: Option<Listener<ipc::Service>>,
     ) -> Self {
-        Self {
-            topic,
-            service,
-            wake,
-            subscriber,
-            listener,
-        }
+        Self { topic, service, wake, subscriber, listener }
     }
 
     /// The topic this subscriber receives.
@@ -251,9 +240,7 @@ fn poll_readable(fd: &FileDescriptor, timeout: Option<Duration>) -> io::Result<R
         // Below 10⁹, fits every `c_long`.
         tv_nsec: t.subsec_nanos() as libc::c_long,
     });
-    let timespec_ptr = timespec
-        .as_ref()
-        .map_or(std::ptr::null(), |t| t as *const libc::timespec);
+    let timespec_ptr = timespec.as_ref().map_or(std::ptr::null(), |t| t as *const libc::timespec);
     // SAFETY: `pollfd` is one valid, writable entry (count 1); `timespec_ptr` is null (wait
     // forever) or points to `timespec`, alive until the call returns; a null signal mask leaves
     // the thread's mask unchanged.

@@ -39,10 +39,7 @@ fn dead_nodes_are_cleaned_up() {
     // on every node creation), so check the outcome, not who did it.
     proprio_bus::cleanup_dead_nodes().unwrap();
     let dead = proprio_bus::dead_node_pids().unwrap();
-    assert!(
-        !dead.contains(&pid),
-        "node of crashed pid {pid} still listed: {dead:?}"
-    );
+    assert!(!dead.contains(&pid), "node of crashed pid {pid} still listed: {dead:?}");
 
     // The crashed publisher's service opens again and works.
     let bus = Bus::new(&prefix, Wake::Spin).unwrap();

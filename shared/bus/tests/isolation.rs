@@ -17,12 +17,7 @@ fn two_prefixes_do_not_see_each_other() {
     let sub_b = b.subscriber::<State>(Topic::State).unwrap();
     let pub_a = a.publisher::<State>(Topic::State).unwrap();
 
-    pub_a
-        .send(State {
-            seq: 1,
-            ..State::default()
-        })
-        .unwrap();
+    pub_a.send(State { seq: 1, ..State::default() }).unwrap();
     assert_eq!(sub_a.latest().unwrap().map(|s| s.seq), Some(1));
     assert_eq!(sub_b.wait(Duration::from_millis(30)).unwrap(), None);
 }
@@ -38,15 +33,7 @@ fn the_same_topic_name_under_two_prefixes_may_carry_different_types() {
 #[test]
 fn invalid_prefixes_are_rejected() {
     let too_long = "p".repeat(MAX_PREFIX_LEN + 1);
-    for bad in [
-        "",
-        "/abs",
-        "trailing/",
-        "a//b",
-        "with space",
-        "semi;colon",
-        &too_long,
-    ] {
+    for bad in ["", "/abs", "trailing/", "a//b", "with space", "semi;colon", &too_long] {
         let err = Bus::new(bad, Wake::Event).unwrap_err();
         match &err {
             BusError::InvalidPrefix { prefix, reason } => {

@@ -69,11 +69,7 @@ fn control_cycle_allocates_nothing(wake: Wake) {
     // Allocations inside `send`, counted apart from everything else.
     let in_send = Cell::new(0);
     let cycle = |seq: u64| {
-        let state = State {
-            seq,
-            received_ns: proprio_bus::monotonic_ns(),
-            ..State::default()
-        };
+        let state = State { seq, received_ns: proprio_bus::monotonic_ns(), ..State::default() };
         counted(&in_send, || state_pub.send(state)).unwrap();
         let state = state_sub.wait(Duration::from_secs(5)).unwrap().unwrap();
         let command = Command {
@@ -86,10 +82,7 @@ fn control_cycle_allocates_nothing(wake: Wake) {
         let command = command_sub.latest().unwrap().unwrap();
         assert_eq!(command.state_seq, seq);
         // A wait that times out is part of the loop too.
-        assert!(state_sub
-            .wait(Duration::from_micros(100))
-            .unwrap()
-            .is_none());
+        assert!(state_sub.wait(Duration::from_micros(100)).unwrap().is_none());
     };
 
     // Connections between ports are set up lazily on first use.
@@ -107,10 +100,7 @@ fn control_cycle_allocates_nothing(wake: Wake) {
     assert_eq!(total - in_send, 0, "{wake:?}: allocations outside send");
     // iceoryx2 0.10: at most its one `Rc` per loan; more would be the bus's doing.
     let sends = 2 * CYCLES;
-    assert!(
-        in_send <= sends,
-        "{wake:?}: {in_send} allocations in {sends} sends"
-    );
+    assert!(in_send <= sends, "{wake:?}: {in_send} allocations in {sends} sends");
 }
 
 #[test]

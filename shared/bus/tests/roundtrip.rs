@@ -122,9 +122,7 @@ fn latest_returns_the_newest_of_several() {
 #[test]
 fn buffered_subscriber_drains_every_sample_in_order() {
     let bus = Bus::new(&unique_prefix("drain"), Wake::Spin).unwrap();
-    let recorder = bus
-        .subscriber_with_buffer::<State>(Topic::State, 8)
-        .unwrap();
+    let recorder = bus.subscriber_with_buffer::<State>(Topic::State, 8).unwrap();
     let latest = bus.subscriber::<State>(Topic::State).unwrap();
     let publisher = bus.publisher::<State>(Topic::State).unwrap();
 
@@ -151,13 +149,7 @@ fn publishers_and_subscribers_in_different_nodes_connect() {
 
     state_pub.send(sample_state(3)).unwrap();
     let state = states.latest().unwrap().expect("state arrives");
-    command_pub
-        .send(Command {
-            seq: 1,
-            state_seq: state.seq,
-            ..Command::default()
-        })
-        .unwrap();
+    command_pub.send(Command { seq: 1, state_seq: state.seq, ..Command::default() }).unwrap();
     assert_eq!(commands.latest().unwrap().map(|c| c.state_seq), Some(3));
 }
 
@@ -175,12 +167,7 @@ fn payload_type_names_are_explicit() {
     };
     assert_eq!(
         names,
-        [
-            "proprio::State",
-            "proprio::Command",
-            "proprio::LinkHealth",
-            "proprio::LatencyStats"
-        ]
+        ["proprio::State", "proprio::Command", "proprio::LinkHealth", "proprio::LatencyStats"]
     );
 }
 

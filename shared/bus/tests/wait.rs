@@ -24,12 +24,7 @@ fn wakes_on_send_from_another_thread(wake: Wake) {
         let publisher = bus.publisher::<State>(Topic::State).unwrap();
         // Give the receiver time to fall asleep, so the wake-up path is what gets tested.
         thread::sleep(Duration::from_millis(50));
-        publisher
-            .send(State {
-                seq: 99,
-                ..State::default()
-            })
-            .unwrap();
+        publisher.send(State { seq: 99, ..State::default() }).unwrap();
         // Keep the publisher alive until the receiver had its chance.
         thread::sleep(Duration::from_millis(50));
     });
@@ -67,12 +62,7 @@ fn wait_returns_a_queued_sample_at_once_and_then_times_out() {
         let sub = bus.subscriber::<State>(Topic::State).unwrap();
         let publisher = bus.publisher::<State>(Topic::State).unwrap();
         for seq in 1..=3 {
-            publisher
-                .send(State {
-                    seq,
-                    ..State::default()
-                })
-                .unwrap();
+            publisher.send(State { seq, ..State::default() }).unwrap();
         }
         assert_eq!(sub.wait(LONG).unwrap().map(|s| s.seq), Some(3), "{wake:?}");
         // The notifications of the consumed samples must not make the next wait return a

@@ -12,10 +12,7 @@ pub struct Check {
 
 impl Check {
     pub fn new(file: &Path) -> Self {
-        Self {
-            file: file.to_owned(),
-            first: None,
-        }
+        Self { file: file.to_owned(), first: None }
     }
 
     /// Records a failure of `key` with `value`, unless an earlier one was recorded.

@@ -68,11 +68,7 @@ impl HardwareMap {
                 return Err((key("channel"), e.channel.to_string(), "0 to 7".into()));
             }
             if model_of[e.channel] != usize::MAX {
-                return Err((
-                    key("channel"),
-                    e.channel.to_string(),
-                    "each channel once".into(),
-                ));
+                return Err((key("channel"), e.channel.to_string(), "each channel once".into()));
             }
             if e.leg >= MOTORS / 2 {
                 return Err((key("leg"), e.leg.to_string(), "0 to 3".into()));
@@ -95,11 +91,7 @@ impl HardwareMap {
             direction[e.channel] = e.direction as f64;
             offset[e.channel] = e.offset;
         }
-        Ok(Self {
-            model_of,
-            direction,
-            offset,
-        })
+        Ok(Self { model_of, direction, offset })
     }
 
     /// Raw channel positions and rates → model angles and rates, indexed `2·leg + j`.

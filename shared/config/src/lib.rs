@@ -26,22 +26,14 @@ use std::path::{Path, PathBuf};
 #[derive(Debug, thiserror::Error)]
 pub enum ConfigError {
     #[error("{file}: cannot read: {error}")]
-    Io {
-        file: PathBuf,
-        error: std::io::Error,
-    },
+    Io { file: PathBuf, error: std::io::Error },
     /// TOML syntax, a missing or unknown key, or a value of the wrong type. The message from the
     /// parser names the key and shows the line.
     #[error("{file}: {message}")]
     Parse { file: PathBuf, message: String },
     /// A value of the right type outside its allowed range.
     #[error("{file}: {key} = {value} is out of range (allowed: {allowed})")]
-    OutOfRange {
-        file: PathBuf,
-        key: String,
-        value: String,
-        allowed: String,
-    },
+    OutOfRange { file: PathBuf, key: String, value: String, allowed: String },
 }
 
 /// A configuration that can check its own values.
@@ -52,10 +44,8 @@ pub trait Validate {
 
 /// Parses `text` (the contents of `file`) and validates it.
 pub fn parse<T: DeserializeOwned + Validate>(file: &Path, text: &str) -> Result<T, ConfigError> {
-    let value: T = toml::from_str(text).map_err(|e| ConfigError::Parse {
-        file: file.to_owned(),
-        message: e.to_string(),
-    })?;
+    let value: T = toml::from_str(text)
+        .map_err(|e| ConfigError::Parse { file: file.to_owned(), message: e.to_string() })?;
     let mut check = Check::new(file);
     value.validate(&mut check);
     check.finish()?;
@@ -65,9 +55,7 @@ pub fn parse<T: DeserializeOwned + Validate>(file: &Path, text: &str) -> Result<
 /// Reads, parses and validates one configuration file.
 pub fn load<T: DeserializeOwned + Validate>(file: impl AsRef<Path>) -> Result<T, ConfigError> {
     let file = file.as_ref();
-    let text = std::fs::read_to_string(file).map_err(|error| ConfigError::Io {
-        file: file.to_owned(),
-        error,
-    })?;
+    let text = std::fs::read_to_string(file)
+        .map_err(|error| ConfigError::Io { file: file.to_owned(), error })?;
     parse(file, &text)
 }

@@ -135,23 +135,14 @@ impl Validate for RobotConfig {
         c.positive("motor.Jr", m.jr);
         c.non_negative("motor.tau_k", m.tau_k);
         if !(m.tau_s.is_finite() && m.tau_s >= m.tau_k) {
-            c.fail(
-                "motor.tau_s",
-                m.tau_s,
-                format!(">= motor.tau_k ({})", m.tau_k),
-            );
+            c.fail("motor.tau_s", m.tau_s, format!(">= motor.tau_k ({})", m.tau_k));
         }
         c.non_negative("motor.b_m", m.b_m);
         c.within("motor.stick_velocity", m.stick_velocity, 1e-9, 1.0);
         c.positive("motor.I_max", m.i_max);
         c.non_negative("joint.b_j", self.joint.b_j);
         c.within("actuation.delay_ms", self.actuation.delay_ms, 0.0, 50.0);
-        c.within(
-            "supply.nominal_voltage",
-            self.supply.nominal_voltage,
-            1.0,
-            60.0,
-        );
+        c.within("supply.nominal_voltage", self.supply.nominal_voltage, 1.0, 60.0);
         c.within("world.g", self.world.g, 0.0, 30.0);
         c.positive("body.mass", self.body.mass);
         c.positive("body.pitch_inertia", self.body.pitch_inertia);

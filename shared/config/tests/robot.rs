@@ -15,16 +15,12 @@ fn shipped_text() -> String {
 /// Parses robot.toml with one line replaced.
 fn with_line(from: &str, to: &str) -> Result<RobotConfig, ConfigError> {
     let text = shipped_text();
-    assert!(
-        text.contains(from),
-        "test setup: `{from}` not in robot.toml"
-    );
+    assert!(text.contains(from), "test setup: `{from}` not in robot.toml");
     parse::<RobotConfig>(Path::new("config/robot.toml"), &text.replacen(from, to, 1))
 }
 
 fn message(r: Result<RobotConfig, ConfigError>) -> String {
-    r.expect_err("the config should have been refused")
-        .to_string()
+    r.expect_err("the config should have been refused").to_string()
 }
 
 #[test]
@@ -39,36 +35,21 @@ fn shipped_robot_toml_is_table_i() {
 #[test]
 fn out_of_range_value_names_file_key_value_and_range() {
     let msg = message(with_line("R = 0.180 ", "R = -0.18 "));
-    assert_eq!(
-        msg,
-        "config/robot.toml: motor.R = -0.18 is out of range (allowed: > 0)"
-    );
+    assert_eq!(msg, "config/robot.toml: motor.R = -0.18 is out of range (allowed: > 0)");
     let msg = message(with_line("l2 = 0.2 ", "l2 = 0.05 "));
-    assert!(
-        msg.contains("limb.l2 = 0.05") && msg.contains("> limb.l1 (0.1)"),
-        "{msg}"
-    );
+    assert!(msg.contains("limb.l2 = 0.05") && msg.contains("> limb.l1 (0.1)"), "{msg}");
     let msg = message(with_line("delay_ms = 3.0", "delay_ms = 500.0"));
-    assert!(
-        msg.contains("actuation.delay_ms = 500") && msg.contains("0 to 50"),
-        "{msg}"
-    );
+    assert!(msg.contains("actuation.delay_ms = 500") && msg.contains("0 to 50"), "{msg}");
     let msg = message(with_line("I2 = 0.00068", "I2 = nan"));
     assert!(msg.contains("limb.I2 = NaN"), "{msg}");
     let msg = message(with_line("tau_s = 0.056", "tau_s = 0.01"));
-    assert!(
-        msg.contains("motor.tau_s = 0.01") && msg.contains("motor.tau_k"),
-        "{msg}"
-    );
+    assert!(msg.contains("motor.tau_s = 0.01") && msg.contains("motor.tau_k"), "{msg}");
 }
 
 #[test]
 fn unknown_key_is_refused_by_name() {
     let msg = message(with_line("b_j = 0.0037", "b_j = 0.0037\nb_k = 1.0"));
-    assert!(
-        msg.contains("config/robot.toml") && msg.contains("b_k"),
-        "{msg}"
-    );
+    assert!(msg.contains("config/robot.toml") && msg.contains("b_k"), "{msg}");
 }
 
 #[test]
@@ -86,24 +67,14 @@ fn wrong_type_is_refused() {
 #[test]
 fn inconsistent_motor_map_is_refused() {
     let msg = message(with_line("channel = 7", "channel = 6"));
-    assert!(
-        msg.contains("motor_map[7].channel = 6") && msg.contains("each channel once"),
-        "{msg}"
-    );
+    assert!(msg.contains("motor_map[7].channel = 6") && msg.contains("each channel once"), "{msg}");
     let msg = message(with_line("direction = -1", "direction = 2"));
-    assert!(
-        msg.contains("motor_map[2].direction = 2") && msg.contains("1 or -1"),
-        "{msg}"
-    );
+    assert!(msg.contains("motor_map[2].direction = 2") && msg.contains("1 or -1"), "{msg}");
 }
 
 #[test]
 fn missing_file_names_the_file() {
     let err = load::<RobotConfig>("no/such/robot.toml").unwrap_err();
     assert!(matches!(err, ConfigError::Io { .. }));
-    assert!(
-        err.to_string()
-            .starts_with("no/such/robot.toml: cannot read"),
-        "{err}"
-    );
+    assert!(err.to_string().starts_with("no/such/robot.toml: cannot read"), "{err}");
 }

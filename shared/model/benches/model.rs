@@ -23,16 +23,8 @@ fn one_leg(c: &mut Criterion) {
     let drive = Drive::pwm(Vec2::new(0.3, -0.2), 16.0);
     let mut g = c.benchmark_group("one leg step");
     for (name, model, integrator) in [
-        (
-            "full, semi-implicit Euler",
-            ModelKind::Full,
-            Integrator::SemiImplicitEuler,
-        ),
-        (
-            "reduced, semi-implicit Euler",
-            ModelKind::Reduced,
-            Integrator::SemiImplicitEuler,
-        ),
+        ("full, semi-implicit Euler", ModelKind::Full, Integrator::SemiImplicitEuler),
+        ("reduced, semi-implicit Euler", ModelKind::Reduced, Integrator::SemiImplicitEuler),
         ("full, RK4", ModelKind::Full, Integrator::Rk4),
         ("reduced, RK4", ModelKind::Reduced, Integrator::Rk4),
     ] {
@@ -49,11 +41,7 @@ fn four_legs(c: &mut Criterion) {
     let drive = Drive::pwm(Vec2::new(0.3, -0.2), 16.0);
     let mut g = c.benchmark_group("four-leg cycle");
     for (name, model, integrator) in [
-        (
-            "full, semi-implicit Euler",
-            ModelKind::Full,
-            Integrator::SemiImplicitEuler,
-        ),
+        ("full, semi-implicit Euler", ModelKind::Full, Integrator::SemiImplicitEuler),
         ("full, RK4", ModelKind::Full, Integrator::Rk4),
         ("reduced, RK4", ModelKind::Reduced, Integrator::Rk4),
     ] {

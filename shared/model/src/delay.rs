@@ -25,10 +25,7 @@ impl core::fmt::Display for DelayError {
                 write!(f, "invalid actuation delay {delay_s} s at step {dt_s} s (need delay ≥ 0, step > 0)")
             }
             DelayError::TooLong { delay_s, max_s } => {
-                write!(
-                    f,
-                    "actuation delay {delay_s} s exceeds the delay line's {max_s} s"
-                )
+                write!(f, "actuation delay {delay_s} s exceeds the delay line's {max_s} s")
             }
         }
     }
@@ -56,26 +53,14 @@ impl<const N: usize> DelayLine<N> {
         let steps = delay_s / dt_s;
         // Rounding noise such as 0.003/0.001 = 2.9999999999999996 must still give 3 whole steps.
         let rounded = steps.round();
-        let steps = if (steps - rounded).abs() < 1e-9 {
-            rounded
-        } else {
-            steps
-        };
+        let steps = if (steps - rounded).abs() < 1e-9 { rounded } else { steps };
         let whole = steps.floor();
         let frac = steps - whole;
         // u[k − n − 1] must still be in the buffer next to u[k].
         if whole + 2.0 > N as f64 {
-            return Err(DelayError::TooLong {
-                delay_s,
-                max_s: (N as f64 - 2.0) * dt_s,
-            });
+            return Err(DelayError::TooLong { delay_s, max_s: (N as f64 - 2.0) * dt_s });
         }
-        Ok(Self {
-            buf: [Vec2::zeros(); N],
-            head: 0,
-            whole: whole as usize,
-            frac,
-        })
+        Ok(Self { buf: [Vec2::zeros(); N], head: 0, whole: whole as usize, frac })
     }
 
     /// The delay in steps, `n + f`.

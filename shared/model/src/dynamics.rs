@@ -155,11 +155,7 @@ pub fn forward_dynamics_reduced(
     let k = LegKinematics::new(p, s.theta);
     let m = mass_matrix(p, &k);
     let h = tau + k.jacobian().transpose() * toe_force - gravity(p, &k, pitch);
-    Accel {
-        ddtheta: solve_spd(&m, h),
-        stuck: [false; 2],
-        hold: h,
-    }
+    Accel { ddtheta: solve_spd(&m, h), stuck: [false; 2], hold: h }
 }
 
 /// Solves `M·x = b` for the 2×2 mass matrix by Cramer's rule. `M` is positive definite for any

@@ -26,11 +26,7 @@ pub fn has_dry_friction(p: &LegParams) -> bool {
 /// returns `θ̈` with the stick–slip state of each motor.
 pub fn resolve(p: &LegParams, m: &Mat2, h: Vec2, dtheta: Vec2) -> Accel {
     if !has_dry_friction(p) {
-        return Accel {
-            ddtheta: solve_spd(m, h),
-            stuck: [false; 2],
-            hold: h,
-        };
+        return Accel { ddtheta: solve_spd(m, h), stuck: [false; 2], hold: h };
     }
     let mut stuck = [0, 1].map(|i| dtheta[i].abs() < p.stick_velocity);
     // Kinetic friction of moving motors; resting ones get theirs when released.
@@ -38,31 +34,15 @@ pub fn resolve(p: &LegParams, m: &Mat2, h: Vec2, dtheta: Vec2) -> Accel {
     // At most two releases: the loop ends within three passes.
     loop {
         let (a, hold) = solve_with_stuck(m, h, f, stuck);
-        let excess = [0, 1].map(|i| {
-            if stuck[i] {
-                hold[i].abs() - p.tau_s
-            } else {
-                f64::MIN
-            }
-        });
+        let excess = [0, 1].map(|i| if stuck[i] { hold[i].abs() - p.tau_s } else { f64::MIN });
         let worst = if excess[0] >= excess[1] { 0 } else { 1 };
         if excess[worst] > 0.0 {
             stuck[worst] = false;
             f[worst] = p.tau_k * hold[worst].signum();
             continue;
         }
-        let hold = [0, 1].map(|i| {
-            if stuck[i] {
-                hold[i]
-            } else {
-                h[i] - m[(i, 1 - i)] * a[1 - i]
-            }
-        });
-        return Accel {
-            ddtheta: a,
-            stuck,
-            hold: Vec2::new(hold[0], hold[1]),
-        };
+        let hold = [0, 1].map(|i| if stuck[i] { hold[i] } else { h[i] - m[(i, 1 - i)] * a[1 - i] });
+        return Accel { ddtheta: a, stuck, hold: Vec2::new(hold[0], hold[1]) };
     }
 }
 

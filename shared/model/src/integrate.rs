@@ -68,20 +68,12 @@ pub struct Drive {
 impl Drive {
     /// PWM at a supply voltage, no toe force, level body.
     pub fn pwm(pwm: Vec2, voltage: f64) -> Self {
-        Self {
-            actuation: Actuation::Pwm { pwm, voltage },
-            toe_force: Vec2::zeros(),
-            pitch: 0.0,
-        }
+        Self { actuation: Actuation::Pwm { pwm, voltage }, toe_force: Vec2::zeros(), pitch: 0.0 }
     }
 
     /// Imposed motor torques, no toe force, level body.
     pub fn torque(tau: Vec2) -> Self {
-        Self {
-            actuation: Actuation::Torque(tau),
-            toe_force: Vec2::zeros(),
-            pitch: 0.0,
-        }
+        Self { actuation: Actuation::Torque(tau), toe_force: Vec2::zeros(), pitch: 0.0 }
     }
 
     pub fn with_toe_force(mut self, toe_force: Vec2) -> Self {
@@ -116,12 +108,7 @@ pub fn step(
     let mut first = acceleration(p, model, s, drive);
     let mut start = *s;
     let s = &mut start;
-    if first
-        .stuck
-        .iter()
-        .zip(s.dtheta.iter())
-        .any(|(&stuck, &rate)| stuck && rate != 0.0)
-    {
+    if first.stuck.iter().zip(s.dtheta.iter()).any(|(&stuck, &rate)| stuck && rate != 0.0) {
         // A held motor creeping below the stick threshold is held at exactly zero.
         stop_motors(p, s, first.stuck);
         first = acceleration(p, model, s, drive);

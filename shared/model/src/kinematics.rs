@@ -111,11 +111,7 @@ impl LegCurvature {
         j: usize,
         m: usize,
     ) -> Vec2 {
-        let ddk = if i == j && i == m {
-            -p.l1 * k.u_theta[i]
-        } else {
-            Vec2::zeros()
-        };
+        let ddk = if i == j && i == m { -p.l1 * k.u_theta[i] } else { Vec2::zeros() };
         0.5 * (ddk + self.ddp[j][m])
     }
 }
@@ -150,14 +146,7 @@ impl LegKinematics {
         for i in 0..2 {
             let d = toe - knee[i];
             // ∂D_i/∂θj = ∂P/∂θj − δ_ij·l1·w(θ_i).
-            let dd = [0, 1].map(|j| {
-                dp[j]
-                    - if i == j {
-                        l1 * w_theta[i]
-                    } else {
-                        Vec2::zeros()
-                    }
-            });
+            let dd = [0, 1].map(|j| dp[j] - if i == j { l1 * w_theta[i] } else { Vec2::zeros() });
             lower[i] = d;
             dlower[i] = dd;
             beta[i] = d.y.atan2(d.x);
@@ -192,11 +181,7 @@ impl LegKinematics {
     pub fn lower_com_jacobian(&self, p: &LegParams, i: usize) -> Mat2 {
         let l1 = p.l1;
         let col = |j: usize| {
-            let dk = if i == j {
-                l1 * self.w_theta[i]
-            } else {
-                Vec2::zeros()
-            };
+            let dk = if i == j { l1 * self.w_theta[i] } else { Vec2::zeros() };
             0.5 * (dk + self.dp[j])
         };
         Mat2::from_columns(&[col(0), col(1)])

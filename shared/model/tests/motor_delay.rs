@@ -21,12 +21,7 @@ fn motor_model_follows_eqs_2_to_4() {
 #[test]
 fn pd_follows_eq_5_and_clamps() {
     let g = PdGains { kp: 0.9, kd: 0.01 };
-    let pwm = pd(
-        g,
-        Vec2::new(1.0, -1.0),
-        Vec2::new(0.9, -0.8),
-        Vec2::new(2.0, 0.0),
-    );
+    let pwm = pd(g, Vec2::new(1.0, -1.0), Vec2::new(0.9, -0.8), Vec2::new(2.0, 0.0));
     assert!((pwm[0] - (0.9 * 0.1 - 0.01 * 2.0)).abs() < 1e-15);
     assert!((pwm[1] - (0.9 * -0.2)).abs() < 1e-15);
     let sat = pd(g, Vec2::new(10.0, -10.0), Vec2::zeros(), Vec2::zeros());
@@ -47,9 +42,7 @@ fn current_limit_caps_pwm() {
 fn whole_step_delay_shifts_commands() {
     let mut d: DelayLine<8> = DelayLine::new(0.003, 0.001).unwrap();
     assert_eq!(d.delay_steps(), 3.0);
-    let out: Vec<f64> = (1..=6)
-        .map(|k| d.push(Vec2::new(k as f64, 0.0))[0])
-        .collect();
+    let out: Vec<f64> = (1..=6).map(|k| d.push(Vec2::new(k as f64, 0.0))[0]).collect();
     assert_eq!(out, [0.0, 0.0, 0.0, 1.0, 2.0, 3.0]);
 }
 
@@ -62,9 +55,7 @@ fn zero_delay_passes_through() {
 #[test]
 fn fractional_delay_is_the_step_average() {
     let mut d: DelayLine<8> = DelayLine::new(0.0025, 0.001).unwrap();
-    let out: Vec<f64> = (1..=5)
-        .map(|k| d.push(Vec2::new(k as f64, 0.0))[0])
-        .collect();
+    let out: Vec<f64> = (1..=5).map(|k| d.push(Vec2::new(k as f64, 0.0))[0]).collect();
     // 2.5 steps: during step k the command of k−2 acts for the second half and that of k−3 for
     // the first half.
     assert_eq!(out, [0.0, 0.0, 0.5, 1.5, 2.5]);
@@ -72,18 +63,9 @@ fn fractional_delay_is_the_step_average() {
 
 #[test]
 fn delay_line_rejects_what_it_cannot_hold() {
-    assert!(matches!(
-        DelayLine::<4>::new(0.003, 0.001),
-        Err(DelayError::TooLong { .. })
-    ));
-    assert!(matches!(
-        DelayLine::<4>::new(-0.001, 0.001),
-        Err(DelayError::Invalid { .. })
-    ));
-    assert!(matches!(
-        DelayLine::<4>::new(0.001, 0.0),
-        Err(DelayError::Invalid { .. })
-    ));
+    assert!(matches!(DelayLine::<4>::new(0.003, 0.001), Err(DelayError::TooLong { .. })));
+    assert!(matches!(DelayLine::<4>::new(-0.001, 0.001), Err(DelayError::Invalid { .. })));
+    assert!(matches!(DelayLine::<4>::new(0.001, 0.0), Err(DelayError::Invalid { .. })));
     assert!(DelayLine::<5>::new(0.003, 0.001).is_ok());
 }
 
@@ -92,9 +74,6 @@ fn residuals_follow_eqs_6_and_7() {
     let a = LegState::new(Vec2::new(1.0, -1.0), Vec2::new(2.0, 3.0));
     let b = LegState::new(Vec2::new(1.1, -1.3), Vec2::new(1.0, 5.0));
     let r = residual(&a, &b);
-    assert!(
-        (r.pos - 0.2).abs() < 1e-12 && (r.vel - 1.5).abs() < 1e-12,
-        "{r:?}"
-    );
+    assert!((r.pos - 0.2).abs() < 1e-12 && (r.vel - 1.5).abs() < 1e-12, "{r:?}");
     assert_eq!(residual(&a, &a), Residual::default());
 }

@@ -29,15 +29,9 @@ fn mass_matrix_is_symmetric_positive_definite_over_the_workspace() {
             let phi = -std::f64::consts::PI + 2.0 * std::f64::consts::PI * a as f64 / n as f64;
             let psi = std::f64::consts::PI * b as f64 / n as f64;
             let m = mass_matrix(&p, &LegKinematics::new(&p, from_phi_psi(phi, psi)));
-            assert!(
-                (m[(0, 1)] - m[(1, 0)]).abs() <= 1e-15 * m.norm(),
-                "M not symmetric: {m}"
-            );
+            assert!((m[(0, 1)] - m[(1, 0)]).abs() <= 1e-15 * m.norm(), "M not symmetric: {m}");
             let eig = m.symmetric_eigenvalues();
-            assert!(
-                eig.min() > 0.0,
-                "M not positive definite at φ={phi}, ψ={psi}: {eig}"
-            );
+            assert!(eig.min() > 0.0, "M not positive definite at φ={phi}, ψ={psi}: {eig}");
         }
     }
 }
@@ -125,14 +119,7 @@ fn energy_is_conserved_without_friction_or_actuation() {
         let mut s = start;
         let mut moved = 0.0f64;
         for _ in 0..20_000 {
-            s = step(
-                &p,
-                ModelKind::Full,
-                Integrator::Rk4,
-                &s,
-                &Drive::torque(Vec2::zeros()),
-                dt,
-            );
+            s = step(&p, ModelKind::Full, Integrator::Rk4, &s, &Drive::torque(Vec2::zeros()), dt);
             moved = moved.max((s.theta - start.theta).norm());
             let e = total_energy(&p, &s);
             assert!(
@@ -140,10 +127,7 @@ fn energy_is_conserved_without_friction_or_actuation() {
                 "energy {e} drifted from {e0} (start {start:?})"
             );
         }
-        assert!(
-            moved > 0.5,
-            "the leg barely moved ({moved} rad): the test would prove nothing"
-        );
+        assert!(moved > 0.5, "the leg barely moved ({moved} rad): the test would prove nothing");
     }
 }
 
@@ -156,35 +140,15 @@ fn energy_never_increases_with_friction() {
         let e0 = total_energy(&p, &s);
         let mut e_prev = e0;
         for _ in 0..30_000 {
-            s = step(
-                &p,
-                ModelKind::Full,
-                integrator,
-                &s,
-                &Drive::torque(Vec2::zeros()),
-                dt,
-            );
+            s = step(&p, ModelKind::Full, integrator, &s, &Drive::torque(Vec2::zeros()), dt);
             let e = total_energy(&p, &s);
             // Slack for the integrator's own truncation error only.
-            let slack = if integrator == Integrator::Rk4 {
-                1e-12
-            } else {
-                1e-7
-            };
-            assert!(
-                e <= e_prev + slack,
-                "{integrator:?}: energy rose from {e_prev} to {e}"
-            );
+            let slack = if integrator == Integrator::Rk4 { 1e-12 } else { 1e-7 };
+            assert!(e <= e_prev + slack, "{integrator:?}: energy rose from {e_prev} to {e}");
             e_prev = e;
         }
-        assert!(
-            e_prev < e0 - 0.05,
-            "{integrator:?}: friction dissipated almost nothing"
-        );
-        assert!(
-            s.dtheta.norm() < 1e-3,
-            "{integrator:?}: the leg should have come to rest: {s:?}"
-        );
+        assert!(e_prev < e0 - 0.05, "{integrator:?}: friction dissipated almost nothing");
+        assert!(s.dtheta.norm() < 1e-3, "{integrator:?}: the leg should have come to rest: {s:?}");
     }
 }
 
@@ -193,13 +157,7 @@ fn torque_leaving(p: &LegParams, th: Vec2, net: Vec2) -> Vec2 {
     let s = LegState::new(th, Vec2::zeros());
     let frictionless = p.frictionless();
     // With no friction, M θ̈ = τ − G; recover G from the acceleration at τ = 0.
-    let a = acceleration(
-        &frictionless,
-        ModelKind::Full,
-        &s,
-        &Drive::torque(Vec2::zeros()),
-    )
-    .ddtheta;
+    let a = acceleration(&frictionless, ModelKind::Full, &s, &Drive::torque(Vec2::zeros())).ddtheta;
     let g = -(mass_matrix(p, &LegKinematics::new(p, th)) * a);
     net + g
 }
@@ -208,48 +166,22 @@ fn torque_leaving(p: &LegParams, th: Vec2, net: Vec2) -> Vec2 {
 fn static_friction_holds_a_motor_below_tau_s() {
     let p = LegParams::TABLE_I;
     let th = Vec2::new(1.9, -0.7);
-    for net in [
-        Vec2::new(0.05, 0.0),
-        Vec2::new(-0.05, 0.03),
-        Vec2::new(0.0, -0.055),
-    ] {
+    for net in [Vec2::new(0.05, 0.0), Vec2::new(-0.05, 0.03), Vec2::new(0.0, -0.055)] {
         let tau = torque_leaving(&p, th, net);
         let mut s = LegState::new(th, Vec2::zeros());
         for _ in 0..1000 {
-            s = step(
-                &p,
-                ModelKind::Full,
-                Integrator::Rk4,
-                &s,
-                &Drive::torque(tau),
-                1e-3,
-            );
+            s = step(&p, ModelKind::Full, Integrator::Rk4, &s, &Drive::torque(tau), 1e-3);
         }
-        assert!(
-            (s.theta - th).norm() < 1e-12,
-            "net {net}: moved to {}",
-            s.theta
-        );
+        assert!((s.theta - th).norm() < 1e-12, "net {net}: moved to {}", s.theta);
         assert_eq!(s.dtheta, Vec2::zeros());
     }
     // Beyond τ_s it breaks loose, and moves the way it is pushed.
     let tau = torque_leaving(&p, th, Vec2::new(0.07, 0.0));
     let mut s = LegState::new(th, Vec2::zeros());
     for _ in 0..100 {
-        s = step(
-            &p,
-            ModelKind::Full,
-            Integrator::Rk4,
-            &s,
-            &Drive::torque(tau),
-            1e-3,
-        );
+        s = step(&p, ModelKind::Full, Integrator::Rk4, &s, &Drive::torque(tau), 1e-3);
     }
-    assert!(
-        s.theta[0] > th[0] + 1e-3,
-        "a torque above τ_s must move the motor: {}",
-        s.theta
-    );
+    assert!(s.theta[0] > th[0] + 1e-3, "a torque above τ_s must move the motor: {}", s.theta);
 }
 
 #[test]
@@ -267,10 +199,7 @@ fn reduced_model_has_no_coriolis_or_friction() {
     .ddtheta;
     assert!((reduced - at_rest).norm() < 1e-9 * at_rest.norm());
     let full = acceleration(&p, ModelKind::Full, &s, &drive).ddtheta;
-    assert!(
-        (full - reduced).norm() > 1.0,
-        "the full model's velocity terms should matter here"
-    );
+    assert!((full - reduced).norm() > 1.0, "the full model's velocity terms should matter here");
 }
 
 #[test]
@@ -296,10 +225,7 @@ fn integrators_converge_to_the_same_motion() {
         (euler.theta - reference.theta).norm() < 1e-3,
         "Euler 10 µs: {euler:?} vs {reference:?}"
     );
-    assert!(
-        (reference.theta - start.theta).norm() > 0.1,
-        "the leg should have moved"
-    );
+    assert!((reference.theta - start.theta).norm() > 0.1, "the leg should have moved");
 }
 
 #[test]

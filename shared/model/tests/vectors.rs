@@ -34,11 +34,7 @@ const REL: f64 = 1e-9;
 fn assert_close(what: &str, i: usize, got: &[f64], want: &[f64]) {
     let scale = want.iter().fold(0.0f64, |a, b| a.max(b.abs()));
     for (k, (g, w)) in got.iter().zip(want).enumerate() {
-        let denom = if *w == 0.0 {
-            scale.max(f64::MIN_POSITIVE)
-        } else {
-            w.abs()
-        };
+        let denom = if *w == 0.0 { scale.max(f64::MIN_POSITIVE) } else { w.abs() };
         let rel = (g - w).abs() / denom;
         assert!(
             rel <= REL || (scale == 0.0 && *g == 0.0),

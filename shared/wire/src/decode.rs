@@ -164,8 +164,7 @@ impl Decoder {
                     *slot = byte;
                     self.len += 1;
                 } else {
-                    self.stats
-                        .count(&FrameError::Oversize { len: self.len + 1 });
+                    self.stats.count(&FrameError::Oversize { len: self.len + 1 });
                     self.resync();
                     self.discard(self.len + 1);
                     self.len = 0;
@@ -279,13 +278,7 @@ mod tests {
             }
         }
         assert_eq!(got.map(|(_, seq)| seq), Some(5));
-        assert_eq!(
-            d.stats(),
-            DecoderStats {
-                frames_ok: 1,
-                ..DecoderStats::default()
-            }
-        );
+        assert_eq!(d.stats(), DecoderStats { frames_ok: 1, ..DecoderStats::default() });
     }
 
     #[test]
@@ -348,9 +341,6 @@ mod tests {
         assert_eq!(frame.kind(), crate::Kind::Command);
         assert_eq!(decode_body(&buf[..n]), Err(FrameError::Cobs));
         assert_eq!(decode_body(&[]), Err(FrameError::TooShort { len: 0 }));
-        assert_eq!(
-            decode_body(&[1; MAX_FRAME]),
-            Err(FrameError::Oversize { len: MAX_FRAME })
-        );
+        assert_eq!(decode_body(&[1; MAX_FRAME]), Err(FrameError::Oversize { len: MAX_FRAME }));
     }
 }

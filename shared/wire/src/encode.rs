@@ -37,10 +37,7 @@ impl core::error::Error for EncodeError {}
 /// holds any frame. On error nothing is written.
 pub fn encode(frame: &Frame, seq: u32, out: &mut [u8]) -> Result<usize, EncodeError> {
     let needed = frame.wire_len();
-    let too_small = EncodeError::BufferTooSmall {
-        needed,
-        available: out.len(),
-    };
+    let too_small = EncodeError::BufferTooSmall { needed, available: out.len() };
     let Some(out) = out.get_mut(..needed) else {
         return Err(too_small);
     };
@@ -86,18 +83,12 @@ mod tests {
         let mut buf = [0xAAu8; 131];
         assert_eq!(
             encode(&frame, 0, &mut buf),
-            Err(EncodeError::BufferTooSmall {
-                needed: 132,
-                available: 131
-            })
+            Err(EncodeError::BufferTooSmall { needed: 132, available: 131 })
         );
         assert!(buf.iter().all(|&b| b == 0xAA));
         assert_eq!(
             encode(&frame, 0, &mut []).unwrap_err(),
-            EncodeError::BufferTooSmall {
-                needed: Kind::State.wire_len(),
-                available: 0
-            }
+            EncodeError::BufferTooSmall { needed: Kind::State.wire_len(), available: 0 }
         );
     }
 

@@ -117,10 +117,7 @@ mod tests {
         for i in -1000..=1000 {
             let duty = f64::from(i) / 1000.0;
             let back = pwm_to_duty(duty_to_pwm(duty));
-            assert!(
-                (back - duty).abs() <= 0.5 / 32767.0 + 1e-15,
-                "{duty} -> {back}"
-            );
+            assert!((back - duty).abs() <= 0.5 / 32767.0 + 1e-15, "{duty} -> {back}");
         }
     }
 }

@@ -91,10 +91,7 @@ pub(crate) const fn max_wire_len() -> usize {
     MAX_STUFFED + 2
 }
 
-const _: () = assert!(
-    MAX_BODY < 254,
-    "Kind::wire_len assumes one byte of COBS overhead"
-);
+const _: () = assert!(MAX_BODY < 254, "Kind::wire_len assumes one byte of COBS overhead");
 const _: () = assert!(cobs::max_encoding_length(MAX_BODY) == MAX_STUFFED);
 
 /// One decoded frame.
@@ -181,11 +178,9 @@ impl fmt::Display for FrameError {
                 "CRC mismatch: frame carries {received:#010x}, contents give {computed:#010x}"
             ),
             FrameError::UnknownKind(k) => write!(f, "unknown frame kind {k:#04x}"),
-            FrameError::Length { kind, len } => write!(
-                f,
-                "{kind:?} frame of {len} bytes, expected {}",
-                kind.body_len()
-            ),
+            FrameError::Length { kind, len } => {
+                write!(f, "{kind:?} frame of {len} bytes, expected {}", kind.body_len())
+            }
             FrameError::Role(r) => write!(f, "hello with unknown role {r}"),
             FrameError::Reserved => f.write_str("command with non-zero reserved bytes"),
         }
@@ -294,10 +289,7 @@ mod tests {
 
         let mut bad_crc = buf;
         bad_crc[n - 1] ^= 1;
-        assert!(matches!(
-            parse_body(&bad_crc[..n]),
-            Err(FrameError::Crc { .. })
-        ));
+        assert!(matches!(parse_body(&bad_crc[..n]), Err(FrameError::Crc { .. })));
 
         // Re-sign each tampered body so only the rule under test fails.
         let resign = |body: &mut [u8]| {
@@ -309,19 +301,13 @@ mod tests {
         let mut unknown = buf;
         unknown[0] = 0x7F;
         resign(&mut unknown[..n]);
-        assert_eq!(
-            parse_body(&unknown[..n]),
-            Err(FrameError::UnknownKind(0x7F))
-        );
+        assert_eq!(parse_body(&unknown[..n]), Err(FrameError::UnknownKind(0x7F)));
 
         let mut short = buf;
         resign(&mut short[..n - 1]);
         assert_eq!(
             parse_body(&short[..n - 1]),
-            Err(FrameError::Length {
-                kind: Kind::Command,
-                len: n - 1
-            })
+            Err(FrameError::Length { kind: Kind::Command, len: n - 1 })
         );
 
         let mut reserved = buf;

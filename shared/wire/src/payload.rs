@@ -85,22 +85,13 @@ impl Hello {
     /// the same motor count, and the role we expect on the other end of the cable.
     pub fn check_peer(&self, expected: Role) -> Result<(), HelloMismatch> {
         if self.version != PROTOCOL_VERSION {
-            return Err(HelloMismatch::Version {
-                ours: PROTOCOL_VERSION,
-                theirs: self.version,
-            });
+            return Err(HelloMismatch::Version { ours: PROTOCOL_VERSION, theirs: self.version });
         }
         if usize::from(self.motors) != MOTORS {
-            return Err(HelloMismatch::Motors {
-                ours: MOTORS,
-                theirs: self.motors,
-            });
+            return Err(HelloMismatch::Motors { ours: MOTORS, theirs: self.motors });
         }
         if self.role != expected {
-            return Err(HelloMismatch::Role {
-                expected,
-                got: self.role,
-            });
+            return Err(HelloMismatch::Role { expected, got: self.role });
         }
         Ok(())
     }
@@ -452,17 +443,11 @@ impl Command {
     pub const SIZE: usize = 20;
 
     /// Zero PWM, drivers disabled: what to send when there is nothing to do.
-    pub const DISARMED: Command = Command {
-        pwm: [0; MOTORS],
-        flags: CommandFlags::NONE,
-    };
+    pub const DISARMED: Command = Command { pwm: [0; MOTORS], flags: CommandFlags::NONE };
 
     /// A command from duty cycles in [−1, 1] (clamped; NaN → 0).
     pub fn from_duty(duty: &[f64; MOTORS], flags: CommandFlags) -> Self {
-        Command {
-            pwm: duty.map(duty_to_pwm),
-            flags,
-        }
+        Command { pwm: duty.map(duty_to_pwm), flags }
     }
 
     /// The duty cycles in [−1, 1].
@@ -486,11 +471,7 @@ pub(crate) struct CommandWire {
 
 impl From<&Command> for CommandWire {
     fn from(c: &Command) -> Self {
-        CommandWire {
-            pwm: c.pwm.map(I16::new),
-            flags: c.flags.0,
-            reserved: [0; 3],
-        }
+        CommandWire { pwm: c.pwm.map(I16::new), flags: c.flags.0, reserved: [0; 3] }
     }
 }
 
@@ -502,10 +483,7 @@ impl TryFrom<&CommandWire> for Command {
         if w.reserved != [0; 3] {
             return Err(PayloadError::Reserved);
         }
-        Ok(Command {
-            pwm: w.pwm.map(I16::get),
-            flags: CommandFlags(w.flags),
-        })
+        Ok(Command { pwm: w.pwm.map(I16::get), flags: CommandFlags(w.flags) })
     }
 }
 
@@ -595,21 +573,12 @@ mod tests {
         assert_eq!(ours.check_peer(Role::Board), Ok(()));
         assert_eq!(
             ours.check_peer(Role::Host),
-            Err(HelloMismatch::Role {
-                expected: Role::Host,
-                got: Role::Board
-            })
+            Err(HelloMismatch::Role { expected: Role::Host, got: Role::Board })
         );
-        let newer = Hello {
-            version: PROTOCOL_VERSION + 1,
-            ..ours
-        };
+        let newer = Hello { version: PROTOCOL_VERSION + 1, ..ours };
         assert_eq!(
             newer.check_peer(Role::Board),
-            Err(HelloMismatch::Version {
-                ours: PROTOCOL_VERSION,
-                theirs: PROTOCOL_VERSION + 1
-            })
+            Err(HelloMismatch::Version { ours: PROTOCOL_VERSION, theirs: PROTOCOL_VERSION + 1 })
         );
         let fewer = Hello { motors: 4, ..ours };
         assert!(matches!(

@@ -24,33 +24,17 @@ fn check_every_flip(frame: Frame, seq: u32) -> usize {
 
         let (alone, stats) = decode_all(&bad);
         for got in &alone {
-            assert_eq!(
-                got,
-                &(frame, seq),
-                "bit {bit} of {clean:02x?} gave another frame"
-            );
+            assert_eq!(got, &(frame, seq), "bit {bit} of {clean:02x?} gave another frame");
         }
         assert_eq!(stats.frames_ok, alone.len() as u64);
         survived += alone.len();
 
         let stream = [&before[..], &bad, &after].concat();
         let (framed, _) = decode_all(&stream);
-        assert_eq!(
-            framed.first().map(|f| f.1),
-            Some(1000),
-            "bit {bit}: frame before lost"
-        );
-        assert_eq!(
-            framed.last().map(|f| f.1),
-            Some(1001),
-            "bit {bit}: frame after lost"
-        );
+        assert_eq!(framed.first().map(|f| f.1), Some(1000), "bit {bit}: frame before lost");
+        assert_eq!(framed.last().map(|f| f.1), Some(1001), "bit {bit}: frame after lost");
         for got in &framed[1..framed.len() - 1] {
-            assert_eq!(
-                got,
-                &(frame, seq),
-                "bit {bit} of {clean:02x?} gave another frame"
-            );
+            assert_eq!(got, &(frame, seq), "bit {bit} of {clean:02x?} gave another frame");
         }
     }
     survived

@@ -20,10 +20,8 @@ struct Row {
 
 /// The rows of the first table after the doc line that starts with `heading`.
 fn table(heading: &str) -> Vec<Vec<String>> {
-    let lines: Vec<&str> = LIB_RS
-        .lines()
-        .map(|l| l.strip_prefix("//!").unwrap_or("").trim())
-        .collect();
+    let lines: Vec<&str> =
+        LIB_RS.lines().map(|l| l.strip_prefix("//!").unwrap_or("").trim()).collect();
     let start = lines
         .iter()
         .position(|l| l.starts_with(heading))
@@ -34,10 +32,7 @@ fn table(heading: &str) -> Vec<Vec<String>> {
         .take_while(|l| l.starts_with('|'))
         .skip(2) // header and separator
         .map(|l| {
-            l.trim_matches('|')
-                .split('|')
-                .map(|c| c.trim().trim_matches('`').to_string())
-                .collect()
+            l.trim_matches('|').split('|').map(|c| c.trim().trim_matches('`').to_string()).collect()
         })
         .collect()
 }
@@ -98,18 +93,8 @@ fn check_payload(heading: &str, kind: Kind, frame: Frame, field_bytes: impl Fn(&
     let payload = wire_payload(&frame, 0x1234_5678);
     let mut offset = 0;
     for row in &rows {
-        assert_eq!(
-            row.offset,
-            offset.to_string(),
-            "{heading}: {} offset",
-            row.field
-        );
-        assert_eq!(
-            row.size,
-            type_size(&row.ty),
-            "{heading}: {} size vs type",
-            row.field
-        );
+        assert_eq!(row.offset, offset.to_string(), "{heading}: {} offset", row.field);
+        assert_eq!(row.size, type_size(&row.ty), "{heading}: {} size vs type", row.field);
         assert_eq!(
             payload[offset..offset + row.size],
             field_bytes(&row.field),
@@ -121,10 +106,7 @@ fn check_payload(heading: &str, kind: Kind, frame: Frame, field_bytes: impl Fn(&
     assert_eq!(offset, kind.payload_len(), "{heading}: table total vs kind");
     assert_eq!(payload.len(), kind.payload_len());
     let announced = format!("(kind {:#04x}, {} bytes)", kind as u8, kind.payload_len());
-    assert!(
-        heading_line(heading).contains(&announced),
-        "{heading} should say {announced}"
-    );
+    assert!(heading_line(heading).contains(&announced), "{heading} should say {announced}");
 }
 
 fn heading_line(heading: &str) -> &'static str {
@@ -133,24 +115,14 @@ fn heading_line(heading: &str) -> &'static str {
 
 #[test]
 fn hello_table_matches_the_wire() {
-    let hello = Hello {
-        version: 0x0102,
-        motors: 0x03,
-        role: Role::Host,
-        board_id: 0x0405_0607,
-    };
-    check_payload(
-        "### Hello payload",
-        Kind::Hello,
-        Frame::Hello(hello),
-        |field| match field {
-            "version" => hello.version.to_le_bytes().to_vec(),
-            "motors" => vec![hello.motors],
-            "role" => vec![1],
-            "board_id" => hello.board_id.to_le_bytes().to_vec(),
-            other => panic!("undocumented field {other}"),
-        },
-    );
+    let hello = Hello { version: 0x0102, motors: 0x03, role: Role::Host, board_id: 0x0405_0607 };
+    check_payload("### Hello payload", Kind::Hello, Frame::Hello(hello), |field| match field {
+        "version" => hello.version.to_le_bytes().to_vec(),
+        "motors" => vec![hello.motors],
+        "role" => vec![1],
+        "board_id" => hello.board_id.to_le_bytes().to_vec(),
+        other => panic!("undocumented field {other}"),
+    });
     assert_eq!(Hello::new(Role::Board, 0).version, PROTOCOL_VERSION);
     assert_eq!(Hello::new(Role::Board, 0).motors as usize, MOTORS);
 }
@@ -170,23 +142,18 @@ fn state_table_matches_the_wire() {
         last_command_seq: 0x8081_8283,
     };
     let i32s = |v: i32| v.to_le_bytes().to_vec();
-    check_payload(
-        "### State payload",
-        Kind::State,
-        Frame::State(s),
-        |field| match field {
-            "board_time_us" => s.board_time_us.to_le_bytes().to_vec(),
-            "position_urad" => le(&s.position_urad, i32s),
-            "velocity_urad_s" => le(&s.velocity_urad_s, i32s),
-            "supply_mv" => s.supply_mv.to_le_bytes().to_vec(),
-            "imu_orientation_urad" => le(&s.imu_orientation_urad, i32s),
-            "imu_rate_urad_s" => le(&s.imu_rate_urad_s, i32s),
-            "imu_accel_mm_s2" => le(&s.imu_accel_mm_s2, i32s),
-            "status" => s.status.0.to_le_bytes().to_vec(),
-            "last_command_seq" => s.last_command_seq.to_le_bytes().to_vec(),
-            other => panic!("undocumented field {other}"),
-        },
-    );
+    check_payload("### State payload", Kind::State, Frame::State(s), |field| match field {
+        "board_time_us" => s.board_time_us.to_le_bytes().to_vec(),
+        "position_urad" => le(&s.position_urad, i32s),
+        "velocity_urad_s" => le(&s.velocity_urad_s, i32s),
+        "supply_mv" => s.supply_mv.to_le_bytes().to_vec(),
+        "imu_orientation_urad" => le(&s.imu_orientation_urad, i32s),
+        "imu_rate_urad_s" => le(&s.imu_rate_urad_s, i32s),
+        "imu_accel_mm_s2" => le(&s.imu_accel_mm_s2, i32s),
+        "status" => s.status.0.to_le_bytes().to_vec(),
+        "last_command_seq" => s.last_command_seq.to_le_bytes().to_vec(),
+        other => panic!("undocumented field {other}"),
+    });
     assert_eq!(State::SIZE, 120);
 }
 
@@ -196,17 +163,12 @@ fn command_table_matches_the_wire() {
         pwm: core::array::from_fn(|i| 0x0F00 * i as i16 - 0x4000),
         flags: CommandFlags::ARM | CommandFlags::CLEAR_TIMEOUT,
     };
-    check_payload(
-        "### Command payload",
-        Kind::Command,
-        Frame::Command(c),
-        |field| match field {
-            "pwm" => le(&c.pwm, |v: i16| v.to_le_bytes().to_vec()),
-            "flags" => vec![0b11],
-            "reserved" => vec![0; 3],
-            other => panic!("undocumented field {other}"),
-        },
-    );
+    check_payload("### Command payload", Kind::Command, Frame::Command(c), |field| match field {
+        "pwm" => le(&c.pwm, |v: i16| v.to_le_bytes().to_vec()),
+        "flags" => vec![0b11],
+        "reserved" => vec![0; 3],
+        other => panic!("undocumented field {other}"),
+    });
     assert_eq!(Command::SIZE, 20);
 }
 
@@ -254,10 +216,8 @@ fn kinds_table_matches_the_crate() {
 fn golden_command_frame() {
     // One frame spelled out byte by byte: a change to the encoding breaks board compatibility
     // and must be deliberate (bump PROTOCOL_VERSION and update this).
-    let frame = Frame::Command(Command {
-        pwm: [1, -1, 0, 0, 0, 0, 0, 0x0100],
-        flags: CommandFlags::ARM,
-    });
+    let frame =
+        Frame::Command(Command { pwm: [1, -1, 0, 0, 0, 0, 0, 0x0100], flags: CommandFlags::ARM });
     let mut buf = [0u8; MAX_FRAME];
     let n = encode(&frame, 2, &mut buf).unwrap();
     let expected = golden();

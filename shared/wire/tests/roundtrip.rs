@@ -23,11 +23,7 @@ fn assert_round_trip(frame: Frame, seq: u32) {
 }
 
 fn within(got: &[f64], want: &[f64], tolerance: f64) -> bool {
-    got.len() == want.len()
-        && got
-            .iter()
-            .zip(want)
-            .all(|(g, w)| (g - w).abs() <= tolerance)
+    got.len() == want.len() && got.iter().zip(want).all(|(g, w)| (g - w).abs() <= tolerance)
 }
 
 proptest! {
@@ -107,10 +103,7 @@ fn extreme_values_round_trip() {
     };
     assert_round_trip(Frame::State(state), u32::MAX);
     assert_round_trip(Frame::State(State::default()), 0);
-    let cmd = Command {
-        pwm: [i16::MIN, i16::MAX, 0, -1, 1, 0, 0, 0],
-        flags: CommandFlags(0xFF),
-    };
+    let cmd = Command { pwm: [i16::MIN, i16::MAX, 0, -1, 1, 0, 0, 0], flags: CommandFlags(0xFF) };
     assert_round_trip(Frame::Command(cmd), 0);
     assert_round_trip(Frame::Command(Command::DISARMED), 1);
 }

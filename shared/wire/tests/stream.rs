@@ -101,18 +101,14 @@ fn arb_mixed() -> impl Strategy<Value = Vec<u8>> {
             e.truncate(cut.index(e.len()));
             e
         }),
-        (
-            arb_frame(),
-            any::<u32>(),
-            any::<prop::sample::Index>(),
-            1u8..=255
-        )
-            .prop_map(|(f, s, at, x)| {
+        (arb_frame(), any::<u32>(), any::<prop::sample::Index>(), 1u8..=255).prop_map(
+            |(f, s, at, x)| {
                 let mut e = encoded(&f, s);
                 let i = at.index(e.len());
                 e[i] ^= x;
                 e
-            }),
+            }
+        ),
         prop::collection::vec(1u8..=255, 100..400),
     ];
     prop::collection::vec(piece, 0..12).prop_map(|v| v.concat())
@@ -230,16 +226,10 @@ fn unknown_kind_is_counted_and_skipped() {
 #[test]
 fn unknown_kind_longer_than_the_buffer_is_oversize() {
     let mut bytes = raw_frame(0x7F, 1, &[7; 200]);
-    bytes.extend_from_slice(&encoded(
-        &Frame::Command(proprio_wire::Command::DISARMED),
-        3,
-    ));
+    bytes.extend_from_slice(&encoded(&Frame::Command(proprio_wire::Command::DISARMED), 3));
     let (frames, stats) = decode_all(&bytes);
     assert_eq!(frames.len(), 1);
-    assert_eq!(
-        (stats.oversize, stats.resyncs, stats.unknown_kind),
-        (1, 1, 0)
-    );
+    assert_eq!((stats.oversize, stats.resyncs, stats.unknown_kind), (1, 1, 0));
 }
 
 #[test]

@@ -2,7 +2,15 @@
 //!
 //! Subcommands (each with `--help`):
 //! - `proprio model eval`: the leg model at one state (M, C, G, J, toe, energy).
+//! - `proprio gateway`: the serial link service (the same as `proprio-gateway`).
+//! - `proprio hold`: a PD command source holding every leg at one pose.
+//!
+//! The services run as subcommands of this one binary too, so that `cargo run -p proprio`
+//! alone builds everything a run starts: the supervisor starts `proprio <service>` children
+//! from its own executable.
 
+mod args;
+mod hold;
 mod model_eval;
 
 use clap::{Parser, Subcommand};
@@ -26,6 +34,10 @@ enum Command {
         #[command(subcommand)]
         command: ModelCommand,
     },
+    /// Run the gateway service: the serial link to the motor board.
+    Gateway(proprio_gateway::app::GatewayArgs),
+    /// Hold every leg at one pose with PD (a command source for link tests).
+    Hold(hold::HoldArgs),
 }
 
 #[derive(Subcommand)]
@@ -36,10 +48,16 @@ enum ModelCommand {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    tracing_subscriber::fmt()
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "info".into()),
+        )
+        .with_writer(std::io::stderr)
+        .init();
     let result = match cli.command {
-        Command::Model {
-            command: ModelCommand::Eval(args),
-        } => model_eval::run(&args),
+        Command::Model { command: ModelCommand::Eval(args) } => model_eval::run(&args),
+        Command::Gateway(args) => proprio_gateway::app::run(&args),
+        Command::Hold(args) => hold::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -1,6 +1,7 @@
 //! `proprio model eval`: M, C, G, J, toe and energy of one leg at a given state, for checking
 //! the model by hand or from scripts (`--json`).
 
+use crate::args::parse_pair;
 use anyhow::Context;
 use clap::Args;
 use proprio_config::RobotConfig;
@@ -26,24 +27,6 @@ pub struct EvalArgs {
     /// Print one JSON object instead of a table.
     #[arg(long)]
     json: bool,
-}
-
-fn parse_pair(s: &str) -> Result<[f64; 2], String> {
-    let parts: Vec<&str> = s.split(',').map(str::trim).collect();
-    let [a, b] = parts.as_slice() else {
-        return Err(format!(
-            "expected two numbers separated by a comma, got `{s}`"
-        ));
-    };
-    let num = |t: &str| -> Result<f64, String> {
-        let v: f64 = t.parse().map_err(|_| format!("`{t}` is not a number"))?;
-        if v.is_finite() {
-            Ok(v)
-        } else {
-            Err(format!("`{t}` is not finite"))
-        }
-    };
-    Ok([num(a)?, num(b)?])
 }
 
 /// Everything the command reports.
@@ -103,11 +86,7 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
 
 fn print_table(args: &EvalArgs, ev: &Evaluation) {
     let mat = |name: &str, unit: &str, m: &Mat2| {
-        println!(
-            "{name:<3} {:>14.6e} {:>14.6e}   {unit}",
-            m[(0, 0)],
-            m[(0, 1)]
-        );
+        println!("{name:<3} {:>14.6e} {:>14.6e}   {unit}", m[(0, 0)], m[(0, 1)]);
         println!("{:<3} {:>14.6e} {:>14.6e}", "", m[(1, 0)], m[(1, 1)]);
     };
     println!(

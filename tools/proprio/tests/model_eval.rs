@@ -21,11 +21,7 @@ fn eval(theta: [f64; 2], dtheta: [f64; 2], pitch: f64) -> Value {
         .arg(robot_toml())
         .output()
         .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     serde_json::from_slice(&out.stdout).unwrap()
 }
 
@@ -40,36 +36,22 @@ fn vec2(v: &Value) -> Vec2 {
 
 #[test]
 fn json_matches_the_reference_vectors() {
-    let file: Value = serde_json::from_str(include_str!(
-        "../../../shared/model/tests/data/model-vectors.json"
-    ))
-    .unwrap();
+    let file: Value =
+        serde_json::from_str(include_str!("../../../shared/model/tests/data/model-vectors.json"))
+            .unwrap();
     for v in file["vectors"].as_array().unwrap() {
         let th = vec2(&v["theta"]);
         let dth = vec2(&v["dtheta"]);
-        let out = eval(
-            [th[0], th[1]],
-            [dth[0], dth[1]],
-            v["pitch"].as_f64().unwrap(),
-        );
+        let out = eval([th[0], th[1]], [dth[0], dth[1]], v["pitch"].as_f64().unwrap());
         for key in ["M", "C", "J"] {
             let (got, want) = (mat(&out[key]), mat(&v[key]));
-            assert!(
-                (got - want).norm() <= 1e-9 * want.norm().max(1e-12),
-                "{key}: {got} vs {want}"
-            );
+            assert!((got - want).norm() <= 1e-9 * want.norm().max(1e-12), "{key}: {got} vs {want}");
         }
         for key in ["G", "toe"] {
             let (got, want) = (vec2(&out[key]), vec2(&v[key]));
-            assert!(
-                (got - want).norm() <= 1e-9 * want.norm(),
-                "{key}: {got} vs {want}"
-            );
+            assert!((got - want).norm() <= 1e-9 * want.norm(), "{key}: {got} vs {want}");
         }
-        let (e, want) = (
-            out["energy"].as_f64().unwrap(),
-            v["energy"].as_f64().unwrap(),
-        );
+        let (e, want) = (out["energy"].as_f64().unwrap(), v["energy"].as_f64().unwrap());
         assert!((e - want).abs() <= 1e-9 * want.abs());
     }
 }
@@ -102,24 +84,13 @@ fn json_matches_the_model_anywhere_in_the_workspace() {
 #[test]
 fn readable_output_without_json() {
     let out = Command::new(env!("CARGO_BIN_EXE_proprio"))
-        .args([
-            "model", "eval", "--theta", "1.2,-1.0", "--dtheta", "0.5,-2.0", "--config",
-        ])
+        .args(["model", "eval", "--theta", "1.2,-1.0", "--dtheta", "0.5,-2.0", "--config"])
         .arg(robot_toml())
         .output()
         .unwrap();
     assert!(out.status.success());
     let text = String::from_utf8(out.stdout).unwrap();
-    for needle in [
-        "M ",
-        "C ",
-        "J ",
-        "G ",
-        "toe",
-        "energy",
-        "1.988227e-3",
-        "-0.227478778",
-    ] {
+    for needle in ["M ", "C ", "J ", "G ", "toe", "energy", "1.988227e-3", "-0.227478778"] {
         assert!(text.contains(needle), "missing `{needle}` in:\n{text}");
     }
 }
@@ -130,9 +101,7 @@ fn bad_config_fails_naming_the_key() {
     std::fs::create_dir_all(&dir).unwrap();
     let bad = dir.join("robot.toml");
     let text =
-        std::fs::read_to_string(robot_toml())
-            .unwrap()
-            .replacen("m2 = 0.081", "m2 = -0.081", 1);
+        std::fs::read_to_string(robot_toml()).unwrap().replacen("m2 = 0.081", "m2 = -0.081", 1);
     std::fs::write(&bad, text).unwrap();
     let out = Command::new(env!("CARGO_BIN_EXE_proprio"))
         .args(["model", "eval", "--theta", "1,-1", "--config"])
@@ -150,12 +119,7 @@ fn bad_config_fails_naming_the_key() {
 
 #[test]
 fn bad_arguments_are_refused() {
-    for args in [
-        &["--theta", "1.0"][..],
-        &["--theta", "1,x"],
-        &["--theta", "1,nan"],
-        &[],
-    ] {
+    for args in [&["--theta", "1.0"][..], &["--theta", "1,x"], &["--theta", "1,nan"], &[]] {
         let out = Command::new(env!("CARGO_BIN_EXE_proprio"))
             .args(["model", "eval"])
             .args(args)
@@ -167,19 +131,9 @@ fn bad_arguments_are_refused() {
 
 #[test]
 fn every_subcommand_has_help() {
-    for args in [
-        &["--help"][..],
-        &["model", "--help"],
-        &["model", "eval", "--help"],
-    ] {
-        let out = Command::new(env!("CARGO_BIN_EXE_proprio"))
-            .args(args)
-            .output()
-            .unwrap();
+    for args in [&["--help"][..], &["model", "--help"], &["model", "eval", "--help"]] {
+        let out = Command::new(env!("CARGO_BIN_EXE_proprio")).args(args).output().unwrap();
         assert!(out.status.success(), "{args:?}");
-        assert!(
-            String::from_utf8_lossy(&out.stdout).contains("Usage"),
-            "{args:?}"
-        );
+        assert!(String::from_utf8_lossy(&out.stdout).contains("Usage"), "{args:?}");
     }
 }

@@ -6,9 +6,5 @@ use std::sync::atomic::{AtomicU64, Ordering};
 pub fn unique_prefix(test: &str) -> String {
     static COUNTER: AtomicU64 = AtomicU64::new(0);
     let n = COUNTER.fetch_add(1, Ordering::Relaxed);
-    format!(
-        "proprio-test/{}-{}-{test}-{n}",
-        std::process::id(),
-        proprio_bus::monotonic_ns()
-    )
+    format!("proprio-test/{}-{}-{test}-{n}", std::process::id(), proprio_bus::monotonic_ns())
 }

@@ -8,18 +8,8 @@ use proprio_wire::{
 use proptest::prelude::*;
 
 pub fn arb_hello() -> impl Strategy<Value = Hello> {
-    (
-        any::<u16>(),
-        any::<u8>(),
-        prop_oneof![Just(Role::Board), Just(Role::Host)],
-        any::<u32>(),
-    )
-        .prop_map(|(version, motors, role, board_id)| Hello {
-            version,
-            motors,
-            role,
-            board_id,
-        })
+    (any::<u16>(), any::<u8>(), prop_oneof![Just(Role::Board), Just(Role::Host)], any::<u32>())
+        .prop_map(|(version, motors, role, board_id)| Hello { version, motors, role, board_id })
 }
 
 pub fn arb_state() -> impl Strategy<Value = State> {
@@ -48,10 +38,8 @@ pub fn arb_state() -> impl Strategy<Value = State> {
 }
 
 pub fn arb_command() -> impl Strategy<Value = Command> {
-    (any::<[i16; MOTORS]>(), any::<u8>()).prop_map(|(pwm, flags)| Command {
-        pwm,
-        flags: CommandFlags(flags),
-    })
+    (any::<[i16; MOTORS]>(), any::<u8>())
+        .prop_map(|(pwm, flags)| Command { pwm, flags: CommandFlags(flags) })
 }
 
 pub fn arb_frame() -> impl Strategy<Value = Frame> {

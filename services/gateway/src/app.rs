@@ -1,0 +1,321 @@
+//! The gateway's imperative shell: serial port, bus, signals, tracing and the exit report.
+//!
+//! Lifecycle, all on the calling thread (iceoryx2 ports are not `Send`):
+//! 1. load `robot.toml` and `gateway.toml`, open the bus under the prefix;
+//! 2. open the port — a missing or lost port is logged with its path and retried with a
+//!    doubling backoff, forever, while link health reports `port_open = 0`;
+//! 3. send the host hello (again every `hello_timeout_ms` until the board answers); a board
+//!    speaking another protocol version ends the gateway with an error saying so;
+//! 4. serve: every state frame is published on `<prefix>/state` and answered with one command
+//!    frame; link health goes out every `health_period_ms`;
+//! 5. on SIGINT/SIGTERM (or `--seconds`), send a disarming zero command, write the report.
+
+use crate::config::GatewayConfig;
+use crate::link::{Inbound, Limits, Link, Reply};
+use anyhow::{anyhow, Context};
+use proprio_bus::{
+    monotonic_ns, Bus, Command, LinkHealth, Publisher, State, Subscriber, Topic, Wake,
+};
+use proprio_config::RobotConfig;
+use proprio_wire::MAX_FRAME;
+use serialport::TTYPort;
+use std::io::{ErrorKind, Read, Write};
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+use tracing::{debug, error, info, info_span, warn};
+
+/// `proprio-gateway` / `proprio gateway` arguments.
+#[derive(clap::Args, Debug, Clone)]
+pub struct GatewayArgs {
+    /// Gateway settings.
+    #[arg(long, default_value = "config/gateway.toml")]
+    pub config: PathBuf,
+    /// Robot description (motor mapping, current limit).
+    #[arg(long, default_value = "config/robot.toml")]
+    pub robot: PathBuf,
+    /// Serial device of the board (overrides serial.port).
+    #[arg(long)]
+    pub port: Option<String>,
+    /// iceoryx2 service prefix (overrides bus.prefix).
+    #[arg(long)]
+    pub prefix: Option<String>,
+    /// Command timeout in ms (overrides safety.command_timeout_ms).
+    #[arg(long)]
+    pub command_timeout_ms: Option<f64>,
+    /// Stop after this many seconds (default: run until SIGINT/SIGTERM).
+    #[arg(long)]
+    pub seconds: Option<f64>,
+    /// Write the final link counters and latencies as JSON to this file.
+    #[arg(long)]
+    pub report: Option<PathBuf>,
+}
+
+/// Why serving a port ended.
+enum Ended {
+    Stop,
+    PortLost(std::io::Error),
+}
+
+struct Ports {
+    states: Publisher<State>,
+    commands: Subscriber<Command>,
+    health: Publisher<LinkHealth>,
+    latest: Option<Command>,
+}
+
+/// Runs the gateway until a signal or `--seconds`.
+pub fn run(args: &GatewayArgs) -> anyhow::Result<()> {
+    let robot: RobotConfig = proprio_config::load(&args.robot)?;
+    let mut cfg: GatewayConfig = proprio_config::load(&args.config)?;
+    if let Some(port) = &args.port {
+        cfg.serial.port = port.clone();
+    }
+    if let Some(prefix) = &args.prefix {
+        cfg.bus.prefix = prefix.clone();
+    }
+    if let Some(ms) = args.command_timeout_ms {
+        cfg.safety.command_timeout_ms = ms;
+    }
+    let map = robot.hardware_map().ok_or_else(|| anyhow!("robot.toml: inconsistent motor_map"))?;
+    let limits = Limits {
+        command_timeout_ns: (cfg.safety.command_timeout_ms * 1e6) as u64,
+        max_pwm: cfg.safety.max_pwm,
+        i_max: robot.motor.i_max,
+        r: robot.motor.r,
+    };
+    let wake = if cfg.bus.wake == "spin" { Wake::Spin } else { Wake::Event };
+    let bus = Bus::named(&cfg.bus.prefix, "gateway", wake)?;
+    let mut ports = Ports {
+        states: bus.publisher::<State>(Topic::State)?,
+        commands: bus.subscriber::<Command>(Topic::Command)?,
+        health: bus.publisher::<LinkHealth>(Topic::Link)?,
+        latest: None,
+    };
+    let stop = Arc::new(AtomicBool::new(false));
+    for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+        signal_hook::flag::register(sig, Arc::clone(&stop))
+            .context("cannot install signal handler")?;
+    }
+    let until = args.seconds.map(|s| Instant::now() + Duration::from_secs_f64(s));
+    let stopping = || stop.load(Ordering::Relaxed) || until.is_some_and(|t| Instant::now() >= t);
+
+    let span = info_span!("gateway", port = %cfg.serial.port, prefix = %cfg.bus.prefix);
+    let _enter = span.enter();
+    info!(command_timeout_ms = cfg.safety.command_timeout_ms, "gateway starting");
+    let mut link = Link::new(map, limits);
+    let min_backoff = Duration::from_secs_f64(cfg.serial.reopen_min_ms * 1e-3);
+    let max_backoff = Duration::from_secs_f64(cfg.serial.reopen_max_ms * 1e-3);
+    let mut backoff = min_backoff;
+    let mut result = Ok(());
+    while !stopping() {
+        let opened = serialport::new(&cfg.serial.port, cfg.serial.baud)
+            .timeout(Duration::from_secs_f64(cfg.serial.read_timeout_ms * 1e-3))
+            .open_native();
+        let mut port = match opened {
+            Ok(port) => port,
+            Err(e) => {
+                warn!(error = %e, retry_in_ms = backoff.as_millis() as u64, "cannot open serial port {}", cfg.serial.port);
+                ports.health.send(link.health(false))?;
+                sleep_unless(backoff, &stopping);
+                backoff = (backoff * 2).min(max_backoff);
+                continue;
+            }
+        };
+        backoff = min_backoff;
+        info!("serial port open");
+        link.restart();
+        match serve(&mut port, &mut link, &mut ports, &cfg, &stopping) {
+            Ok(Ended::Stop) => {
+                disarm(&mut port, &mut link);
+                break;
+            }
+            Ok(Ended::PortLost(e)) => {
+                error!(error = %e, "serial port lost: no commands reach the board; reopening");
+                ports.health.send(link.health(false))?;
+                sleep_unless(backoff, &stopping);
+            }
+            Err(e) => {
+                disarm(&mut port, &mut link);
+                result = Err(e);
+                break;
+            }
+        }
+    }
+    let health = link.health(false);
+    let (before_hello, unexpected) = link.dropped();
+    info!(
+        frames_ok = health.frames_ok,
+        crc_errors = health.crc_errors,
+        seq_gaps = health.seq_gaps,
+        commands_sent = health.commands_sent,
+        "gateway stopped"
+    );
+    if let Some(path) = &args.report {
+        let json = report_json(&health, before_hello, unexpected, link.bytes_discarded());
+        std::fs::write(path, serde_json::to_string_pretty(&json)?)
+            .with_context(|| format!("cannot write the report {}", path.display()))?;
+    }
+    result
+}
+
+fn sleep_unless(total: Duration, stopping: &impl Fn() -> bool) {
+    let end = Instant::now() + total;
+    while !stopping() && Instant::now() < end {
+        std::thread::sleep(
+            Duration::from_millis(5).min(end.saturating_duration_since(Instant::now())),
+        );
+    }
+}
+
+/// One last command frame: zero PWM, drivers off.
+fn disarm(port: &mut TTYPort, link: &mut Link) {
+    let mut out = [0u8; MAX_FRAME];
+    if let Ok((n, _)) = link.reply(None, monotonic_ns(), &mut out) {
+        let _ = port.write_all(&out[..n]);
+    }
+}
+
+fn serve(
+    port: &mut TTYPort,
+    link: &mut Link,
+    ports: &mut Ports,
+    cfg: &GatewayConfig,
+    stopping: &impl Fn() -> bool,
+) -> anyhow::Result<Ended> {
+    let hello_every = (cfg.serial.hello_timeout_ms * 1e6) as u64;
+    let health_every = (cfg.bus.health_period_ms * 1e6) as u64;
+    let mut out = [0u8; MAX_FRAME];
+    let mut buf = [0u8; 512];
+    let mut hello_sent = 0u64;
+    let mut hellos = 0u32;
+    let mut next_health = monotonic_ns() + health_every;
+    let mut last_reply = Reply::Stale;
+    loop {
+        if stopping() {
+            return Ok(Ended::Stop);
+        }
+        let now = monotonic_ns();
+        if !link.hello_ok() && now.saturating_sub(hello_sent) >= hello_every {
+            if hellos == 3 {
+                warn!("the board has not answered the hello yet; still asking");
+            }
+            let n = link.hello_frame(&mut out)?;
+            if let Err(e) = port.write_all(&out[..n]) {
+                return Ok(Ended::PortLost(e));
+            }
+            hello_sent = now;
+            hellos += 1;
+        }
+        let n = match port.read(&mut buf) {
+            Ok(n) => n,
+            Err(e)
+                if matches!(
+                    e.kind(),
+                    ErrorKind::TimedOut | ErrorKind::WouldBlock | ErrorKind::Interrupted
+                ) =>
+            {
+                0
+            }
+            Err(e) => return Ok(Ended::PortLost(e)),
+        };
+        let mut failure: Option<anyhow::Result<Ended>> = None;
+        if n > 0 {
+            link.feed(&buf[..n], monotonic_ns(), |link, inbound| {
+                if failure.is_some() {
+                    return;
+                }
+                match inbound {
+                    Inbound::State(state) => {
+                        if let Err(e) = ports.states.send(state) {
+                            failure = Some(Err(e.into()));
+                            return;
+                        }
+                        match ports.commands.latest() {
+                            Ok(Some(c)) => ports.latest = Some(c),
+                            Ok(None) => {}
+                            Err(e) => {
+                                failure = Some(Err(e.into()));
+                                return;
+                            }
+                        }
+                        let (len, why) =
+                            match link.reply(ports.latest.as_ref(), monotonic_ns(), &mut out) {
+                                Ok(r) => r,
+                                Err(e) => {
+                                    failure =
+                                        Some(Err(anyhow!("cannot encode a command frame: {e}")));
+                                    return;
+                                }
+                            };
+                        if let Err(e) = port.write_all(&out[..len]) {
+                            failure = Some(Ok(Ended::PortLost(e)));
+                            return;
+                        }
+                        link.written(state.received_ns, monotonic_ns());
+                        if why != last_reply {
+                            match why {
+                                Reply::Stale => {
+                                    warn!("no fresh command within the timeout: sending zero PWM")
+                                }
+                                Reply::Disarmed => info!("command source disarmed the drivers"),
+                                Reply::Command => info!("fresh commands: driving the motors"),
+                            }
+                            last_reply = why;
+                        }
+                    }
+                    Inbound::Hello { hello, verdict: Ok(()) } => {
+                        info!(
+                            version = hello.version,
+                            board_id = hello.board_id,
+                            "board hello accepted"
+                        );
+                    }
+                    Inbound::Hello { verdict: Err(mismatch), .. } => {
+                        failure = Some(Err(anyhow!("refusing the board: {mismatch}")));
+                    }
+                    Inbound::Duplicate { seq } => debug!(seq, "duplicate state frame dropped"),
+                    Inbound::BeforeHello => debug!("state frame before the hello dropped"),
+                    Inbound::Unexpected => debug!("unexpected frame kind from the board dropped"),
+                }
+            });
+        }
+        if let Some(f) = failure {
+            return f;
+        }
+        let now = monotonic_ns();
+        if now >= next_health {
+            ports.health.send(link.health(true))?;
+            next_health = now + health_every;
+        }
+    }
+}
+
+/// The exit report: the final link health plus what the handshake and decoder dropped.
+pub fn report_json(
+    h: &LinkHealth,
+    before_hello: u64,
+    unexpected: u64,
+    bytes_discarded: u64,
+) -> serde_json::Value {
+    let lat = |s: &proprio_bus::LatencyStats| serde_json::json!({"p50": s.p50, "p99": s.p99, "p999": s.p999, "max": s.max, "count": s.count});
+    serde_json::json!({
+        "frames_ok": h.frames_ok,
+        "crc_errors": h.crc_errors,
+        "malformed": h.malformed,
+        "oversize": h.oversize,
+        "unknown_kind": h.unknown_kind,
+        "resyncs": h.resyncs,
+        "bytes_discarded": bytes_discarded,
+        "seq_gaps": h.seq_gaps,
+        "duplicates": h.duplicates,
+        "before_hello": before_hello,
+        "unexpected": unexpected,
+        "commands_sent": h.commands_sent,
+        "commands_zeroed_by_timeout": h.commands_zeroed_by_timeout,
+        "board_status": h.board_status,
+        "round_trip_us": lat(&h.round_trip_us),
+        "frame_in_to_out_us": lat(&h.frame_in_to_out_us),
+    })
+}

@@ -1,0 +1,18 @@
+//! The gateway: owns the serial link to the motor board and its safety (DESIGN.md "Processes").
+//!
+//! - [`link`] — the functional core: decodes the board's frames, maps raw motor angles to
+//!   model angles, decides the command frame that answers each state frame (fresh command →
+//!   clamped PWM, stale or missing → zero), and keeps the link's counters and latencies. No
+//!   I/O, no clock (times are passed in), no allocation after construction.
+//! - [`latency`] — fixed-size latency histograms for p50/p99/p99.9/max.
+//! - [`config`] — `config/gateway.toml`.
+//! - [`app`] — the imperative shell run by `proprio-gateway` and `proprio gateway`: the port
+//!   (open, handshake, reopen with backoff), the bus, signals, tracing events, the exit report.
+
+pub mod app;
+pub mod config;
+pub mod latency;
+pub mod link;
+
+pub use config::GatewayConfig;
+pub use link::{Inbound, Limits, Link, Reply};

@@ -1,0 +1,270 @@
+//! The gateway's functional core: board frames in, bus states and command frames out.
+//!
+//! One command frame answers each state frame, so the board's 1 kHz clock drives the link.
+//! The command comes from the latest bus command if it is fresh (computed no more than
+//! `command_timeout` ago) — PWM clamped to `min(max_pwm, I_max·R/V)` at the measured supply,
+//! NaN → 0, mapped to raw channels — and is zero PWM otherwise. The board's watchdog latch is
+//! cleared only when the command source asks for it (`Command::rearm`).
+//!
+//! Times are passed in as `CLOCK_MONOTONIC` nanoseconds; nothing here reads a clock, does I/O
+//! or allocates after [`Link::new`].
+
+use crate::latency::Histogram;
+use proprio_bus::{Command as BusCommand, LinkHealth, State as BusState};
+use proprio_config::HardwareMap;
+use proprio_model::motor::{clamp_pwm, pwm_limit};
+use proprio_wire::{
+    encode, CommandFlags, Decoder, EncodeError, Frame, Hello, HelloMismatch, Role, MOTORS,
+};
+
+/// What limits the commands.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Limits {
+    /// A command older than this is stale, ns.
+    pub command_timeout_ns: u64,
+    /// Hard cap on |PWM|.
+    pub max_pwm: f64,
+    /// Driver current limit, A, and armature resistance, Ω: |PWM| ≤ I_max·R/V.
+    pub i_max: f64,
+    pub r: f64,
+}
+
+/// A decoded frame from the board, as the shell needs to act on it.
+// Moved once per frame; boxing the state would allocate on the 1 kHz path.
+#[allow(clippy::large_enum_variant)]
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Inbound {
+    /// A new state sample: publish it and answer with [`Link::reply`].
+    State(BusState),
+    /// The board's hello, checked against this gateway's protocol version.
+    Hello { hello: Hello, verdict: Result<(), HelloMismatch> },
+    /// A state frame repeating the last sequence number (a duplicated frame): not republished.
+    Duplicate { seq: u32 },
+    /// A state frame from before the board's hello was accepted: dropped.
+    BeforeHello,
+    /// A frame kind the board never sends (a command echoed back, a host hello).
+    Unexpected,
+}
+
+/// Why a reply carries zero PWM, if it does.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Reply {
+    /// The fresh command's PWM, clamped.
+    Command,
+    /// The fresh command asked for the drivers off.
+    Disarmed,
+    /// No command, or the newest one is older than the timeout.
+    Stale,
+}
+
+/// The link's state and counters.
+pub struct Link {
+    map: HardwareMap,
+    limits: Limits,
+    decoder: Decoder,
+    hello_ok: bool,
+    last_seq: Option<u32>,
+    seq_gaps: u64,
+    duplicates: u64,
+    unexpected: u64,
+    before_hello: u64,
+    commands_sent: u64,
+    zeroed_by_timeout: u64,
+    next_command_seq: u32,
+    /// Send times of recent command sequence numbers, for the round trip.
+    sent_ns: [(u32, u64); 256],
+    last_echo: u32,
+    board_status: u32,
+    supply_v: f64,
+    round_trip: Histogram,
+    in_to_out: Histogram,
+}
+
+impl Link {
+    pub fn new(map: HardwareMap, limits: Limits) -> Self {
+        Self {
+            map,
+            limits,
+            decoder: Decoder::new(),
+            hello_ok: false,
+            last_seq: None,
+            seq_gaps: 0,
+            duplicates: 0,
+            unexpected: 0,
+            before_hello: 0,
+            commands_sent: 0,
+            zeroed_by_timeout: 0,
+            next_command_seq: 1,
+            sent_ns: [(0, 0); 256],
+            last_echo: 0,
+            board_status: 0,
+            supply_v: 0.0,
+            round_trip: Histogram::new(),
+            in_to_out: Histogram::new(),
+        }
+    }
+
+    /// The port was (re)opened: the byte stream restarts, and so does the handshake.
+    pub fn restart(&mut self) {
+        self.decoder.reset();
+        self.hello_ok = false;
+        self.last_seq = None;
+    }
+
+    /// Whether the board's hello has been accepted since the port opened.
+    pub fn hello_ok(&self) -> bool {
+        self.hello_ok
+    }
+
+    /// This gateway's hello, as a frame into `out`.
+    pub fn hello_frame(&mut self, out: &mut [u8]) -> Result<usize, EncodeError> {
+        let seq = self.next_command_seq;
+        encode(&Frame::Hello(Hello::new(Role::Host, 0)), seq, out)
+    }
+
+    /// Feeds bytes read from the port at `now_ns`; `on` gets every decoded frame.
+    pub fn feed(&mut self, bytes: &[u8], now_ns: u64, mut on: impl FnMut(&mut Self, Inbound)) {
+        // The decoder is taken out so that `on` can borrow the link mutably.
+        let mut decoder = core::mem::take(&mut self.decoder);
+        decoder.feed(bytes, |frame, seq| {
+            let inbound = self.accept(frame, seq, now_ns);
+            on(self, inbound);
+        });
+        self.decoder = decoder;
+    }
+
+    fn accept(&mut self, frame: Frame, seq: u32, now_ns: u64) -> Inbound {
+        match frame {
+            Frame::Hello(hello) => {
+                let verdict = hello.check_peer(Role::Board);
+                self.hello_ok = verdict.is_ok();
+                Inbound::Hello { hello, verdict }
+            }
+            Frame::State(_) if !self.hello_ok => {
+                self.before_hello += 1;
+                Inbound::BeforeHello
+            }
+            Frame::State(s) => {
+                if let Some(last) = self.last_seq {
+                    if seq == last {
+                        self.duplicates += 1;
+                        return Inbound::Duplicate { seq };
+                    }
+                    // Wrapping distance; a board restart (seq jumps back) counts as no gap.
+                    let ahead = seq.wrapping_sub(last);
+                    if ahead < u32::MAX / 2 {
+                        self.seq_gaps += u64::from(ahead - 1);
+                    }
+                }
+                self.last_seq = Some(seq);
+                self.board_status = s.status.0;
+                self.supply_v = s.supply_v();
+                if s.last_command_seq != self.last_echo {
+                    self.last_echo = s.last_command_seq;
+                    let (sent_seq, sent_at) = self.sent_ns[s.last_command_seq as usize % 256];
+                    if sent_seq == s.last_command_seq && sent_at <= now_ns {
+                        self.round_trip.record_ns(now_ns - sent_at);
+                    }
+                }
+                let (theta, dtheta) = self.map.to_model(&s.position_rad(), &s.velocity_rad_s());
+                Inbound::State(BusState {
+                    seq: u64::from(seq),
+                    board_time_us: s.board_time_us,
+                    theta,
+                    dtheta,
+                    supply_v: self.supply_v,
+                    imu_orientation: s.imu_orientation_rad(),
+                    imu_rate: s.imu_rate_rad_s(),
+                    imu_accel: s.imu_accel_m_s2(),
+                    board_status: s.status.0,
+                    last_command_seq: s.last_command_seq,
+                    received_ns: now_ns,
+                })
+            }
+            Frame::Command(_) => {
+                self.unexpected += 1;
+                Inbound::Unexpected
+            }
+        }
+    }
+
+    /// The command frame answering the state just received, written into `out`. `latest` is
+    /// the newest bus command, if any; `state_received_ns` the state's arrival, for the
+    /// frame-in → frame-out latency, recorded when the shell calls [`Link::written`].
+    pub fn reply(
+        &mut self,
+        latest: Option<&BusCommand>,
+        now_ns: u64,
+        out: &mut [u8],
+    ) -> Result<(usize, Reply), EncodeError> {
+        let fresh = latest.filter(|c| {
+            c.computed_ns <= now_ns && now_ns - c.computed_ns <= self.limits.command_timeout_ns
+        });
+        let limit =
+            pwm_limit(self.limits.i_max, self.limits.r, self.supply_v).min(self.limits.max_pwm);
+        let (pwm, flags, why) = match fresh {
+            Some(c) if c.is_armed() => {
+                let pwm = c.pwm.map(|x| clamp_pwm(x, limit));
+                let flags = CommandFlags::ARM.with(CommandFlags::CLEAR_TIMEOUT, c.is_rearm());
+                (pwm, flags, Reply::Command)
+            }
+            Some(_) => ([0.0; MOTORS], CommandFlags::NONE, Reply::Disarmed),
+            None => {
+                self.zeroed_by_timeout += 1;
+                // Stay armed if the last command was: zero PWM holds nothing, but the drivers
+                // resume at once when commands come back.
+                let armed = latest.is_some_and(|c| c.is_armed());
+                (
+                    [0.0; MOTORS],
+                    if armed { CommandFlags::ARM } else { CommandFlags::NONE },
+                    Reply::Stale,
+                )
+            }
+        };
+        let raw = self.map.pwm_to_raw(&pwm);
+        let seq = self.next_command_seq;
+        let n = encode(&Frame::Command(proprio_wire::Command::from_duty(&raw, flags)), seq, out)?;
+        Ok((n, why))
+    }
+
+    /// The reply was written at `now_ns`, answering a state received at `state_received_ns`.
+    pub fn written(&mut self, state_received_ns: u64, now_ns: u64) {
+        let seq = self.next_command_seq;
+        self.sent_ns[seq as usize % 256] = (seq, now_ns);
+        self.next_command_seq = seq.wrapping_add(1).max(1);
+        self.commands_sent += 1;
+        self.in_to_out.record_ns(now_ns.saturating_sub(state_received_ns));
+    }
+
+    /// The link's counters and latencies.
+    pub fn health(&self, port_open: bool) -> LinkHealth {
+        let d = self.decoder.stats();
+        LinkHealth {
+            frames_ok: d.frames_ok,
+            crc_errors: d.crc_errors,
+            malformed: d.malformed,
+            oversize: d.oversize,
+            unknown_kind: d.unknown_kind,
+            resyncs: d.resyncs,
+            seq_gaps: self.seq_gaps,
+            duplicates: self.duplicates,
+            commands_sent: self.commands_sent,
+            commands_zeroed_by_timeout: self.zeroed_by_timeout,
+            board_status: self.board_status,
+            port_open: u8::from(port_open),
+            round_trip_us: self.round_trip.stats(),
+            frame_in_to_out_us: self.in_to_out.stats(),
+        }
+    }
+
+    /// Frames dropped for arriving before the handshake, and frames of a kind the board never
+    /// sends.
+    pub fn dropped(&self) -> (u64, u64) {
+        (self.before_hello, self.unexpected)
+    }
+
+    /// Bytes the decoder discarded.
+    pub fn bytes_discarded(&self) -> u64 {
+        self.decoder.stats().bytes_discarded
+    }
+}

@@ -1,0 +1,33 @@
+//! `proprio-gateway`: the serial link to the motor board (see the library's [`app`] docs).
+//! The same runs as `proprio gateway`.
+
+use clap::Parser;
+use proprio_gateway::app::{run, GatewayArgs};
+use std::process::ExitCode;
+
+#[derive(Parser)]
+#[command(
+    name = "proprio-gateway",
+    version,
+    about = "Serial link to the motor board: state in, commands out"
+)]
+struct Cli {
+    #[command(flatten)]
+    args: GatewayArgs,
+}
+
+fn main() -> ExitCode {
+    tracing_subscriber::fmt()
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "info".into()),
+        )
+        .with_writer(std::io::stderr)
+        .init();
+    match run(&Cli::parse().args) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("proprio-gateway: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}

@@ -1,0 +1,162 @@
+//! The gateway process against a board played by the test itself over a pseudo-terminal, so
+//! that every state frame and every reply can be paired: the command timeout, and the refusal
+//! of a board speaking another protocol version.
+
+mod common;
+
+use common::{config, proprio, unique_prefix, Proc};
+use proprio_bus::{Bus, Command as BusCommand, State as BusState, Topic, Wake};
+use proprio_wire::{encode, Decoder, Frame, Hello, Role, State, Status, MAX_FRAME};
+use serialport::{SerialPort, TTYPort};
+use std::io::{Read, Write};
+use std::process::Stdio;
+use std::time::{Duration, Instant};
+
+/// The test's side of the link: the pty master, a decoder and a frame buffer.
+struct Board {
+    port: TTYPort,
+    _slave: TTYPort,
+    path: String,
+    decoder: Decoder,
+}
+
+impl Board {
+    fn new() -> Self {
+        let (mut port, slave) = TTYPort::pair().expect("pseudo-terminal pair");
+        port.set_timeout(Duration::from_millis(5)).unwrap();
+        let path = slave.name().expect("slave path");
+        Self { port, _slave: slave, path, decoder: Decoder::new() }
+    }
+
+    fn send(&mut self, frame: Frame, seq: u32) {
+        let mut out = [0u8; MAX_FRAME];
+        let n = encode(&frame, seq, &mut out).unwrap();
+        self.port.write_all(&out[..n]).unwrap();
+    }
+
+    /// Frames received within `timeout`, stopping at the first one.
+    fn receive(&mut self, timeout: Duration) -> Option<Frame> {
+        let end = Instant::now() + timeout;
+        let mut buf = [0u8; 256];
+        while Instant::now() < end {
+            let n = match self.port.read(&mut buf) {
+                Ok(n) => n,
+                Err(e) if e.kind() == std::io::ErrorKind::TimedOut => 0,
+                Err(e) => panic!("board side read: {e}"),
+            };
+            for &b in &buf[..n] {
+                if let Some((f, _)) = self.decoder.push(b) {
+                    return Some(f);
+                }
+            }
+        }
+        None
+    }
+
+    fn handshake(&mut self, hello: Hello) {
+        let got = self.receive(Duration::from_secs(10)).expect("the gateway's hello");
+        assert!(matches!(got, Frame::Hello(h) if h.role == Role::Host), "{got:?}");
+        self.send(Frame::Hello(hello), 0);
+    }
+}
+
+/// The gateway on the board's pty; its stderr piped when the test reads it, else discarded.
+fn gateway(board: &Board, prefix: &str, read_stderr: bool) -> Proc {
+    let mut cmd = proprio();
+    cmd.args(["gateway", "--port", &board.path, "--prefix", prefix])
+        .arg("--config")
+        .arg(config("gateway.toml"))
+        .arg("--robot")
+        .arg(config("robot.toml"))
+        .stderr(if read_stderr { Stdio::piped() } else { Stdio::null() });
+    Proc::spawn("gateway", cmd)
+}
+
+fn state_frame(seq: u32) -> Frame {
+    let mut s = State { status: Status::ARMED, ..State::default() };
+    s.set_supply_v(16.0);
+    s.board_time_us = u64::from(seq) * 1000;
+    s.set_position_rad(&[0.3, -0.3, 0.3, -0.3, 0.3, -0.3, 0.3, -0.3]);
+    Frame::State(s)
+}
+
+#[test]
+fn killed_command_source_gives_zero_pwm_within_the_command_timeout() {
+    let prefix = unique_prefix("cmd-timeout");
+    let mut board = Board::new();
+    let _gw = gateway(&board, &prefix, false);
+    board.handshake(Hello::new(Role::Board, 1));
+
+    let bus = Bus::new(&prefix, Wake::Event).unwrap();
+    let states = bus.subscriber_with_buffer::<BusState>(Topic::State, 16).unwrap();
+    let commands = bus.subscriber_with_buffer::<BusCommand>(Topic::Command, 16).unwrap();
+    let mut holder_cmd = proprio();
+    holder_cmd.args(["hold", "--prefix", &prefix]).arg("--robot").arg(config("robot.toml"));
+    let mut holder = Some(Proc::spawn("hold", holder_cmd));
+
+    let timeout_ns = 5_000_000u64; // gateway.toml's safety.command_timeout_ms
+    let mut received_ns = std::collections::HashMap::new();
+    let mut last_computed = 0u64;
+    let mut replies: Vec<(u32, [f64; 8])> = Vec::new();
+    let mut killed_at_seq = None;
+    for seq in 1..=3000u32 {
+        board.send(state_frame(seq), seq);
+        let reply = loop {
+            match board.receive(Duration::from_secs(2)).expect("one command frame per state frame")
+            {
+                Frame::Command(c) => break c,
+                _ => continue,
+            }
+        };
+        replies.push((seq, reply.duty()));
+        states
+            .drain(|s| {
+                received_ns.insert(s.seq as u32, s.received_ns);
+            })
+            .unwrap();
+        commands.drain(|c| last_computed = last_computed.max(c.computed_ns)).unwrap();
+        let driving = reply.duty().iter().any(|&d| d != 0.0);
+        if killed_at_seq.is_none() && driving && seq > 200 {
+            holder.take(); // SIGKILL, reaped
+            killed_at_seq = Some(seq);
+        }
+        if let Some(k) = killed_at_seq {
+            if seq > k + 300 {
+                break;
+            }
+        }
+        std::thread::sleep(Duration::from_millis(1));
+    }
+    let killed_at = killed_at_seq.expect("the holder's commands never reached the board");
+    commands.drain(|c| last_computed = last_computed.max(c.computed_ns)).unwrap();
+    assert!(replies[..killed_at as usize].iter().any(|(_, d)| d.iter().any(|&x| x != 0.0)));
+    let mut checked = 0;
+    for (seq, duty) in &replies {
+        let Some(&rx) = received_ns.get(seq) else { continue };
+        if rx > last_computed + timeout_ns {
+            assert_eq!(
+                duty,
+                &[0.0; 8],
+                "state {seq} arrived {} µs after the last command and was answered with PWM",
+                (rx - last_computed) / 1000
+            );
+            checked += 1;
+        }
+    }
+    assert!(checked > 200, "too few replies after the timeout to judge ({checked})");
+}
+
+#[test]
+fn a_board_of_another_protocol_version_is_refused_with_a_clear_message() {
+    let prefix = unique_prefix("version");
+    let mut board = Board::new();
+    let mut gw = gateway(&board, &prefix, true);
+    let mut hello = Hello::new(Role::Board, 1);
+    hello.version = proprio_wire::PROTOCOL_VERSION + 1;
+    board.handshake(hello);
+    let status = gw.wait(Duration::from_secs(10)).expect("the gateway should exit");
+    assert!(!status.success());
+    let mut err = String::new();
+    gw.child.stderr.take().unwrap().read_to_string(&mut err).unwrap();
+    assert!(err.contains("refusing the board") && err.contains("version"), "{err}");
+}
