@@ -4,7 +4,7 @@
 
 mod common;
 
-use common::{config, proprio, unique_prefix, Proc};
+use common::{config, proprio, realtime_slot, unique_prefix, Proc};
 use proprio_bus::{Bus, Command as BusCommand, State as BusState, Topic, Wake};
 use proprio_wire::{encode, Decoder, Frame, Hello, Role, State, Status, MAX_FRAME};
 use serialport::{SerialPort, TTYPort};
@@ -82,6 +82,7 @@ fn state_frame(seq: u32) -> Frame {
 
 #[test]
 fn killed_command_source_gives_zero_pwm_within_the_command_timeout() {
+    let _slot = realtime_slot();
     let prefix = unique_prefix("cmd-timeout");
     let mut board = Board::new();
     let _gw = gateway(&board, &prefix, false);
@@ -148,6 +149,7 @@ fn killed_command_source_gives_zero_pwm_within_the_command_timeout() {
 
 #[test]
 fn a_board_of_another_protocol_version_is_refused_with_a_clear_message() {
+    let _slot = realtime_slot();
     let prefix = unique_prefix("version");
     let mut board = Board::new();
     let mut gw = gateway(&board, &prefix, true);

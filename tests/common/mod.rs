@@ -122,3 +122,21 @@ pub fn read_line_starting(stdout: ChildStdout, prefix: &str) -> (String, BufRead
         }
     }
 }
+
+/// Held while a test runs a real-time system (a 1 kHz board, gateway and command source).
+/// These tests check deadlines — the board's 50 ms watchdog, the 5 ms command timeout — and a
+/// 2-core machine cannot run several such systems at once without missing them, so they take
+/// turns, across test binaries too (an advisory `flock` on a file in the temp directory).
+pub struct RealtimeSlot(#[allow(dead_code)] std::fs::File);
+
+pub fn realtime_slot() -> RealtimeSlot {
+    use std::os::fd::AsRawFd;
+    let path = std::env::temp_dir().join("proprio-tests-realtime.lock");
+    let file =
+        std::fs::OpenOptions::new().create(true).truncate(false).write(true).open(&path).unwrap();
+    // SAFETY: flock(2) on a file descriptor we own for the lifetime of the guard; the lock is
+    // released when the file is closed, also if the test panics.
+    let rc = unsafe { libc::flock(file.as_raw_fd(), libc::LOCK_EX) };
+    assert_eq!(rc, 0, "cannot lock {}", path.display());
+    RealtimeSlot(file)
+}

@@ -124,6 +124,10 @@ pub fn run(args: &GatewayArgs) -> anyhow::Result<()> {
             }
         };
         backoff = min_backoff;
+        // Whatever the board sent before we opened is stale: start from its newest frames.
+        if let Err(e) = serialport::SerialPort::clear(&port, serialport::ClearBuffer::Input) {
+            warn!(error = %e, "cannot clear the port's input buffer");
+        }
         info!("serial port open");
         link.restart();
         match serve(&mut port, &mut link, &mut ports, &cfg, &stopping) {

@@ -138,6 +138,8 @@ impl Link {
             Frame::Hello(hello) => {
                 let verdict = hello.check_peer(Role::Board);
                 self.hello_ok = verdict.is_ok();
+                // Hellos and states share the board's frame counter: a hello is no gap.
+                self.last_seq = Some(seq);
                 Inbound::Hello { hello, verdict }
             }
             Frame::State(_) if !self.hello_ok => {

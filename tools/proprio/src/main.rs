@@ -4,6 +4,8 @@
 //! - `proprio model eval`: the leg model at one state (M, C, G, J, toe, energy).
 //! - `proprio gateway`: the serial link service (the same as `proprio-gateway`).
 //! - `proprio hold`: a PD command source holding every leg at one pose.
+//! - `proprio fakeboard`: the simulated motor board (the same as `proprio-fakeboard`).
+//! - `proprio loopback`: the link self-test — board, gateway and holder as processes.
 //!
 //! The services run as subcommands of this one binary too, so that `cargo run -p proprio`
 //! alone builds everything a run starts: the supervisor starts `proprio <service>` children
@@ -11,7 +13,9 @@
 
 mod args;
 mod hold;
+mod loopback;
 mod model_eval;
+mod supervise;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -38,6 +42,10 @@ enum Command {
     Gateway(proprio_gateway::app::GatewayArgs),
     /// Hold every leg at one pose with PD (a command source for link tests).
     Hold(hold::HoldArgs),
+    /// Run the simulated motor board on a pseudo-terminal (or a given serial device).
+    Fakeboard(proprio_fakeboard::app::Args),
+    /// Self-test of the link: simulated board, gateway and a PD holder, with counters and timing.
+    Loopback(loopback::LoopbackArgs),
 }
 
 #[derive(Subcommand)]
@@ -58,6 +66,8 @@ fn main() -> ExitCode {
         Command::Model { command: ModelCommand::Eval(args) } => model_eval::run(&args),
         Command::Gateway(args) => proprio_gateway::app::run(&args),
         Command::Hold(args) => hold::run(&args),
+        Command::Fakeboard(args) => proprio_fakeboard::app::run(args),
+        Command::Loopback(args) => loopback::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -1,0 +1,109 @@
+//! The truth the board simulates: four legs in free air (hips fixed to a level, still body,
+//! pitch 0), each integrated with the full model of paper eq. 1 (MODEL.md "Full dynamics":
+//! Coriolis, gravity, motor viscous/Coulomb/static friction, joint viscous friction), driven
+//! through the motor model of eqs. 2–4 (`τ = Kt·(0.95·V·PWM − Kt·θ̇)/R`) after the actuation
+//! delay `d` (MODEL.md "Motor, controller, delay"). RK4 at a substep of the 1 ms tick.
+
+use proprio_model::{
+    step, DelayError, DelayLine, Drive, Integrator, LegParams, LegState, ModelKind, Vec2,
+};
+
+use crate::config::{out_of_range, BoardError};
+
+/// Delay-line capacity in substeps: 51 ms at the default 0.1 ms substep, above robot.toml's
+/// largest allowed delay.
+pub const DELAY_CAPACITY: usize = 512;
+
+/// Four free-air legs with their actuation delay lines.
+#[derive(Debug, Clone)]
+pub struct Legs {
+    params: LegParams,
+    delay: [DelayLine<DELAY_CAPACITY>; 4],
+    state: [LegState; 4],
+    /// PWM acting on each leg's motors during the last substep (after the delay).
+    acting: [Vec2; 4],
+    substeps: u32,
+    dt: f64,
+}
+
+impl Legs {
+    /// Legs with truth parameters `params`, at rest at `theta`, integrating `substeps` RK4
+    /// steps per tick of `tick_s`, delaying PWM by `delay_s`.
+    pub fn new(
+        params: LegParams,
+        theta: [Vec2; 4],
+        delay_s: f64,
+        tick_s: f64,
+        substeps: u32,
+    ) -> Result<Self, BoardError> {
+        let dt = tick_s / f64::from(substeps);
+        let line = DelayLine::new(delay_s, dt).map_err(|e| match e {
+            DelayError::TooLong { max_s, .. } => out_of_range(
+                "truth_delay_ms",
+                delay_s * 1e3,
+                format!("0 to {:.1} ms at {substeps} substeps per tick", max_s * 1e3),
+            ),
+            DelayError::Invalid { .. } => out_of_range("truth_delay_ms", delay_s * 1e3, ">= 0"),
+        })?;
+        Ok(Self {
+            params,
+            delay: [line; 4],
+            state: theta.map(|t| LegState::new(t, Vec2::zeros())),
+            acting: [Vec2::zeros(); 4],
+            substeps,
+            dt,
+        })
+    }
+
+    /// Advances one tick with `pwm` (model order `2·leg + j`, already clamped) commanded
+    /// throughout it, at supply voltage `voltage`.
+    pub fn advance(&mut self, pwm: &[f64; 8], voltage: f64) {
+        for _ in 0..self.substeps {
+            for leg in 0..4 {
+                let commanded = Vec2::new(pwm[2 * leg], pwm[2 * leg + 1]);
+                // The line holds the command of every substep, so a delay that is not a whole
+                // number of ticks still lands at the right substep.
+                let acting = self.delay[leg].push(commanded);
+                self.acting[leg] = acting;
+                self.state[leg] = step(
+                    &self.params,
+                    ModelKind::Full,
+                    Integrator::Rk4,
+                    &self.state[leg],
+                    &Drive::pwm(acting, voltage),
+                    self.dt,
+                );
+            }
+        }
+    }
+
+    /// True state of `leg` (model angles).
+    pub fn state(&self, leg: usize) -> LegState {
+        self.state[leg]
+    }
+
+    /// True states of all legs.
+    pub fn states(&self) -> &[LegState; 4] {
+        &self.state
+    }
+
+    /// PWM that acted on `leg` during the last substep.
+    pub fn acting_pwm(&self, leg: usize) -> Vec2 {
+        self.acting[leg]
+    }
+
+    /// The truth parameters.
+    pub fn params(&self) -> &LegParams {
+        &self.params
+    }
+
+    /// The delay in substeps.
+    pub fn delay_substeps(&self) -> f64 {
+        self.delay[0].delay_steps()
+    }
+
+    /// Substep length, s.
+    pub fn substep_s(&self) -> f64 {
+        self.dt
+    }
+}
