@@ -162,3 +162,25 @@ fn a_board_of_another_protocol_version_is_refused_with_a_clear_message() {
     gw.child.stderr.take().unwrap().read_to_string(&mut err).unwrap();
     assert!(err.contains("refusing the board") && err.contains("version"), "{err}");
 }
+
+#[test]
+fn a_missing_port_is_named_and_retried_until_stopped() {
+    let prefix = unique_prefix("missing-port");
+    let path = format!("/dev/proprio-no-such-port-{}", std::process::id());
+    let mut cmd = proprio();
+    cmd.args(["gateway", "--port", &path, "--prefix", &prefix])
+        .arg("--config")
+        .arg(config("gateway.toml"))
+        .arg("--robot")
+        .arg(config("robot.toml"))
+        .stderr(Stdio::piped());
+    let mut gw = Proc::spawn("gateway", cmd);
+    // It keeps retrying (with backoff) rather than exiting...
+    assert!(gw.wait(Duration::from_millis(800)).is_none(), "the gateway gave up on a missing port");
+    // ...and stops cleanly when asked.
+    assert!(gw.stop(Duration::from_secs(5)).success());
+    let mut err = String::new();
+    gw.child.stderr.take().unwrap().read_to_string(&mut err).unwrap();
+    let retries = err.matches("cannot open serial port").count();
+    assert!(retries >= 2 && err.contains(&path), "{retries} retries logged:\n{err}");
+}

@@ -1,8 +1,10 @@
 //! Typed publisher and subscriber ports for one topic.
 //!
-//! After creation, [`Publisher::send`], [`Subscriber::latest`], [`Subscriber::drain`] and
-//! [`Subscriber::wait`] allocate nothing: samples are written into and copied out of shared
-//! memory, and errors carry the service name as a shared `Arc<str>`.
+//! After creation, [`Subscriber::latest`], [`Subscriber::drain`] and [`Subscriber::wait`]
+//! allocate nothing: samples are copied out of shared memory, and errors carry the service name
+//! as a shared `Arc<str>`. [`Publisher::send`] writes into shared memory but iceoryx2 0.10
+//! boxes one small reference-counted handle per loaned sample (48 bytes, freed on send): the
+//! one heap allocation per message the bus cannot avoid, counted by `tests/no_alloc.rs`.
 
 use std::fmt::Debug;
 use std::io;
