@@ -23,6 +23,7 @@ pub mod bus;
 pub mod clock;
 pub mod error;
 pub mod names;
+pub mod observer;
 pub mod payload;
 pub mod pubsub;
 
@@ -30,6 +31,7 @@ pub use bus::{cleanup_dead_nodes, dead_node_pids, qos, Bus, CleanupReport, Wake}
 pub use clock::monotonic_ns;
 pub use error::{BusError, IceoryxError};
 pub use names::{service_name, validate_prefix, ServiceNames, Topic, MAX_PREFIX_LEN};
+pub use observer::{BehaviorStatus, Detection, DetectionKind, GaitId, Mode, Residuals};
 pub use payload::{
     motor_index, Command, LatencyStats, LinkHealth, State, LEG_FL, LEG_FR, LEG_RL, LEG_RR,
     NUM_LEGS, NUM_MOTORS,

@@ -18,8 +18,8 @@ use proprio_wire::{
 
 use crate::config::{out_of_range, BoardConfig, BoardError, InitialPose};
 use crate::faults::{Faults, MAX_GARBAGE};
-use crate::physics::Legs;
-use crate::report::{BoardCounters, LinkCounters, Report, SentFrame, TruthRecord};
+use crate::physics::{Legs, Physics};
+use crate::report::{BoardCounters, LinkCounters, Report, SentFrame, TruthRecord, WorldRecord};
 use crate::rng::Rng;
 use crate::sensors::Sensors;
 use crate::watchdog::Watchdog;
@@ -80,7 +80,7 @@ pub struct Tick<'a> {
 #[derive(Debug, Clone)]
 pub struct Board {
     map: HardwareMap,
-    legs: Legs,
+    physics: Physics,
     sensors: Sensors,
     faults: Faults,
     watchdog: Watchdog,
@@ -113,16 +113,32 @@ impl Board {
         let map = HardwareMap::new(&robot.motor_map).map_err(|(key, value, allowed)| {
             BoardError::HardwareMap(format!("{key} = {value} (allowed: {allowed})"))
         })?;
-        let truth = config.truth.apply(&robot.leg_params());
-        let theta = initial_theta(&truth, &config.initial_pose)?;
-        let delay_ms = config.truth_delay_ms.unwrap_or(robot.actuation.delay_ms);
-        let legs =
-            Legs::new(truth, theta, delay_ms * 1e-3, TICK_US as f64 * 1e-6, config.substeps)?;
+        let (physics, truth, delay_ms) = match &config.world {
+            None => {
+                let truth = config.truth.apply(&robot.leg_params());
+                let theta = initial_theta(&truth, &config.initial_pose)?;
+                let delay_ms = config.truth_delay_ms.unwrap_or(robot.actuation.delay_ms);
+                let legs = Legs::new(
+                    truth,
+                    theta,
+                    delay_ms * 1e-3,
+                    TICK_US as f64 * 1e-6,
+                    config.substeps,
+                )?;
+                (Physics::FreeAir(Box::new(legs)), truth, delay_ms)
+            }
+            Some(scenario) => {
+                let world = proprio_sim::World::new(scenario, robot)
+                    .map_err(|e| BoardError::World(e.to_string()))?;
+                let truth = *world.params();
+                (Physics::World(Box::new(world)), truth, scenario.truth_delay_s(robot) * 1e3)
+            }
+        };
         let hello =
             Hello { version: config.protocol_version, ..Hello::new(Role::Board, config.board_id) };
         Ok(Self {
             map,
-            legs,
+            physics,
             sensors: Sensors::new(
                 config.sensors,
                 map,
@@ -183,7 +199,7 @@ impl Board {
         }
 
         let pwm = self.applied_pwm;
-        self.legs.advance(&pwm, supply_v);
+        self.physics.advance(&pwm, supply_v);
         self.counters.ticks += 1;
         Tick {
             board_time_us: time_us,
@@ -241,7 +257,14 @@ impl Board {
             last_command_seq: self.last_command_seq,
             ..State::default()
         };
-        self.sensors.measure(self.legs.states(), supply_v, &mut state);
+        self.sensors.measure(&self.physics.states(), supply_v, &mut state);
+        if let Some(world) = self.physics.world() {
+            // The body moves: the world's IMU replaces the level, still one of free air.
+            let imu = world.output().imu;
+            state.set_imu_orientation_rad(&[0.0, imu.pitch, 0.0]);
+            state.set_imu_rate_rad_s(&[0.0, imu.pitch_rate, 0.0]);
+            state.set_imu_accel_m_s2(&[imu.accel_x, 0.0, imu.accel_z]);
+        }
         state.status = self.watchdog.status();
         self.state = state;
         self.counters.state_frames += 1;
@@ -320,12 +343,12 @@ impl Board {
 
     /// True state of `leg`, model angles, at the current board time.
     pub fn truth_state(&self, leg: usize) -> LegState {
-        self.legs.state(leg)
+        self.physics.states()[leg]
     }
 
     /// The truth parameters simulated.
     pub fn truth_params(&self) -> &LegParams {
-        self.legs.params()
+        self.physics.params()
     }
 
     /// The truth actuation delay, ms.
@@ -335,7 +358,7 @@ impl Board {
 
     /// PWM acting on `leg`'s motors now (after the delay), model order.
     pub fn acting_pwm(&self, leg: usize) -> Vec2 {
-        self.legs.acting_pwm(leg)
+        self.physics.acting_pwm(leg)
     }
 
     /// PWM the last tick applied (before the delay; zero unless armed), model order.
@@ -351,6 +374,11 @@ impl Board {
     /// Current status bits.
     pub fn status(&self) -> Status {
         self.watchdog.status()
+    }
+
+    /// The simulated world, when the board runs a scenario.
+    pub fn world(&self) -> Option<&proprio_sim::World> {
+        self.physics.world()
     }
 
     /// The Hello this board sends.
@@ -375,13 +403,18 @@ impl Board {
             board_id: self.hello.board_id,
             board_time_s: self.board_time_us() as f64 * 1e-6,
             truth: TruthRecord::new(
-                self.legs.params(),
+                self.physics.params(),
                 self.delay_ms,
                 self.supply_v0,
                 self.sag_v_per_s,
             ),
             board: self.counters,
             link,
+            world: self.physics.world().map(|w| WorldRecord {
+                stairs_climbed: w.stairs_climbed(),
+                fell: w.fell(),
+                events: w.events().to_vec(),
+            }),
         }
     }
 }

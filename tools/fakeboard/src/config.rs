@@ -7,8 +7,9 @@ use std::fmt;
 
 use proprio_model::{LegParams, Vec2};
 
-use crate::faults::FaultConfig;
+use crate::faults::{FaultConfig, Stall};
 use crate::sensors::SensorConfig;
+use proprio_sim::Scenario;
 
 /// A board setting outside its allowed range, or truth the model cannot simulate.
 #[derive(Debug, Clone, PartialEq)]
@@ -20,6 +21,8 @@ pub enum BoardError {
     HardwareMap(String),
     /// A `--truth` list that does not parse.
     Truth(String),
+    /// The scenario's world cannot be built for this robot.
+    World(String),
 }
 
 impl fmt::Display for BoardError {
@@ -30,6 +33,7 @@ impl fmt::Display for BoardError {
             }
             BoardError::HardwareMap(why) => write!(f, "robot motor_map: {why}"),
             BoardError::Truth(why) => write!(f, "truth scaling: {why}"),
+            BoardError::World(why) => write!(f, "scenario: {why}"),
         }
     }
 }
@@ -219,6 +223,37 @@ pub struct BoardConfig {
     pub initial_pose: InitialPose,
     pub sensors: SensorConfig,
     pub faults: FaultConfig,
+    /// The world to simulate instead of free-air legs: body, terrain, contacts, IMU
+    /// (`proprio-sim`). Its truth, delay, supply and start pose then come from the scenario.
+    pub world: Option<Scenario>,
+}
+
+impl BoardConfig {
+    /// The board of a scenario: its world, and its `[sensors]` (encoders), `[power]`,
+    /// `[truth]` delay, `[link]` faults and `[run]` seed.
+    pub fn for_scenario(scenario: &Scenario) -> Self {
+        let l = scenario.link;
+        Self {
+            seed: scenario.run.seed,
+            supply_v: scenario.power.voltage,
+            sag_v_per_s: scenario.power.sag_v_per_s,
+            truth_delay_ms: scenario.truth.delay_ms,
+            sensors: SensorConfig {
+                encoder_bits: scenario.sensors.encoder_bits,
+                encoder_noise_rad: scenario.sensors.encoder_noise,
+                velocity_noise_rad_s: scenario.sensors.velocity_noise,
+            },
+            faults: FaultConfig {
+                corrupt_rate: l.corrupt_rate,
+                drop_rate: l.drop_rate,
+                duplicate_rate: l.duplicate_rate,
+                garbage_rate: l.garbage_rate,
+                stall: l.stall().map(|(at_ms, ms)| Stall { at_ms, ms }),
+            },
+            world: Some(scenario.clone()),
+            ..Self::default()
+        }
+    }
 }
 
 impl Default for BoardConfig {
@@ -236,6 +271,7 @@ impl Default for BoardConfig {
             initial_pose: InitialPose::STANDING,
             sensors: SensorConfig::default(),
             faults: FaultConfig::default(),
+            world: None,
         }
     }
 }

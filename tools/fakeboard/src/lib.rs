@@ -42,5 +42,7 @@ pub mod watchdog;
 pub use board::{Board, Inbound, Tick, TickEvents, MAX_FRAMES_PER_TICK, TICK_US};
 pub use config::{BoardConfig, BoardError, InitialPose, TruthScale};
 pub use faults::{FaultConfig, Stall, MAX_GARBAGE};
-pub use report::{BoardCounters, LinkCounters, Report, RxCounters, SentFrame, SentLog};
+pub use report::{
+    BoardCounters, LinkCounters, Report, RxCounters, SentFrame, SentLog, WorldRecord,
+};
 pub use sensors::SensorConfig;

@@ -3,12 +3,14 @@
 //! Coriolis, gravity, motor viscous/Coulomb/static friction, joint viscous friction), driven
 //! through the motor model of eqs. 2–4 (`τ = Kt·(0.95·V·PWM − Kt·θ̇)/R`) after the actuation
 //! delay `d` (MODEL.md "Motor, controller, delay"). RK4 at a substep of the 1 ms tick.
+//! Or, with a scenario, the whole robot in its world ([`Physics::World`]).
 
 use proprio_model::{
     step, DelayError, DelayLine, Drive, Integrator, LegParams, LegState, ModelKind, Vec2,
 };
 
 use crate::config::{out_of_range, BoardError};
+use proprio_sim::World;
 
 /// Delay-line capacity in substeps: 51 ms at the default 0.1 ms substep, above robot.toml's
 /// largest allowed delay.
@@ -105,5 +107,62 @@ impl Legs {
     /// Substep length, s.
     pub fn substep_s(&self) -> f64 {
         self.dt
+    }
+}
+
+/// What the board simulates behind its encoders.
+#[derive(Debug, Clone)]
+pub enum Physics {
+    /// Four legs in free air, hips fixed: the link self-test.
+    FreeAir(Box<Legs>),
+    /// The whole robot in a scenario's world (`proprio-sim`: body, terrain, contacts, IMU),
+    /// which applies the actuation delay and the supply sag itself.
+    World(Box<World>),
+}
+
+impl Physics {
+    /// Advances one 1 ms tick with `pwm` (model order, clamped) commanded throughout it.
+    pub fn advance(&mut self, pwm: &[f64; 8], voltage: f64) {
+        match self {
+            Physics::FreeAir(legs) => legs.advance(pwm, voltage),
+            Physics::World(world) => {
+                world.tick(pwm);
+            }
+        }
+    }
+
+    /// True states of all legs (model angles).
+    pub fn states(&self) -> [LegState; 4] {
+        match self {
+            Physics::FreeAir(legs) => *legs.states(),
+            Physics::World(world) => world.output().legs,
+        }
+    }
+
+    /// The truth parameters.
+    pub fn params(&self) -> &LegParams {
+        match self {
+            Physics::FreeAir(legs) => legs.params(),
+            Physics::World(world) => world.params(),
+        }
+    }
+
+    /// PWM that acted on `leg` in the last (sub)step, after the delay.
+    pub fn acting_pwm(&self, leg: usize) -> Vec2 {
+        match self {
+            Physics::FreeAir(legs) => legs.acting_pwm(leg),
+            Physics::World(world) => {
+                let pwm = world.output().pwm;
+                Vec2::new(pwm[2 * leg], pwm[2 * leg + 1])
+            }
+        }
+    }
+
+    /// The world, when the board simulates one.
+    pub fn world(&self) -> Option<&World> {
+        match self {
+            Physics::FreeAir(_) => None,
+            Physics::World(world) => Some(world),
+        }
     }
 }

@@ -174,6 +174,19 @@ pub struct Report {
     pub truth: TruthRecord,
     pub board: BoardCounters,
     pub link: LinkCounters,
+    /// What happened in the scenario's world, when there was one.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub world: Option<WorldRecord>,
+}
+
+/// The world's truth at the end of a run.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct WorldRecord {
+    /// Highest tread carrying a front and a rear foot at once.
+    pub stairs_climbed: u32,
+    pub fell: Option<proprio_sim::Fall>,
+    /// Every truth event, in order.
+    pub events: Vec<proprio_sim::TruthEvent>,
 }
 
 /// One frame the board tried to send.

@@ -6,6 +6,7 @@ use crate::{BoardConfig, FaultConfig, InitialPose, SensorConfig, Stall, TruthSca
 use anyhow::{bail, Context, Result};
 use clap::Parser;
 use proprio_model::Vec2;
+use proprio_sim::Scenario;
 
 /// The simulated motor board: four free-air Minitaur legs behind the board's serial protocol,
 /// at 1 kHz of its own clock, with the board's watchdog and seeded link faults.
@@ -25,9 +26,21 @@ pub struct Args {
     /// Robot description: Table I parameters, supply, motor map.
     #[arg(long, value_name = "FILE", default_value = "config/robot.toml")]
     pub robot: PathBuf,
-    /// Seed of all sensor noise and fault injection.
-    #[arg(long, default_value_t = 0)]
-    pub seed: u64,
+    /// Seed of all sensor noise and fault injection (default 0, or the scenario's [run] seed).
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Simulate the whole robot in this scenario's world (config/scenarios/*.toml) instead of
+    /// four legs in free air. The scenario then sets the truth, delay, supply, sensors, link
+    /// faults and start pose, so those flags cannot be given with it.
+    #[arg(long, value_name = "FILE", conflicts_with_all = [
+        "truth", "truth_delay_ms", "supply_v", "sag_v_per_s", "encoder_bits", "encoder_noise",
+        "velocity_noise", "toe", "corrupt_rate", "drop_rate", "duplicate_rate", "garbage_rate",
+        "stall_at_ms", "stall_ms", "substeps",
+    ])]
+    pub scenario: Option<PathBuf>,
+    /// Write each truth event of the scenario's world here as a JSON line, as it happens.
+    #[arg(long, value_name = "PATH", requires = "scenario")]
+    pub truth_log: Option<PathBuf>,
     /// Exit after this much board time, s (default: run until SIGINT/SIGTERM).
     #[arg(long, value_name = "S")]
     pub seconds: Option<f64>,
@@ -102,12 +115,24 @@ impl Args {
                 bail!("--seconds {s}: must be a non-negative number of seconds");
             }
         }
+        if let Some(path) = &self.scenario {
+            let mut scenario = Scenario::load(path)?;
+            if let Some(seed) = self.seed {
+                scenario.run.seed = seed;
+            }
+            return Ok(BoardConfig {
+                board_id: self.board_id,
+                protocol_version: self.protocol_version,
+                board_timeout_ms: self.board_timeout_ms,
+                ..BoardConfig::for_scenario(&scenario)
+            });
+        }
         let initial_pose = match &self.toe {
             None => InitialPose::STANDING,
             Some(text) => InitialPose::Toe([parse_point(text).context("--toe")?; 4]),
         };
         Ok(BoardConfig {
-            seed: self.seed,
+            seed: self.seed.unwrap_or(0),
             board_id: self.board_id,
             protocol_version: self.protocol_version,
             board_timeout_ms: self.board_timeout_ms,
@@ -132,6 +157,7 @@ impl Args {
                     _ => None,
                 },
             },
+            world: None,
         })
     }
 

@@ -73,6 +73,14 @@ pub fn run(args: Args) -> Result<()> {
         None => None,
     };
 
+    let mut truth_log = match &args.truth_log {
+        Some(path) => Some(BufWriter::new(
+            File::create(path)
+                .with_context(|| format!("cannot create the truth log {}", path.display()))?,
+        )),
+        None => None,
+    };
+
     let (tx, rx) = crossbeam_channel::bounded(CHANNEL_CAPACITY);
     let reader_stop = Arc::new(AtomicBool::new(false));
     let reader_counters = Arc::new(ReaderCounters::default());
@@ -136,6 +144,18 @@ pub fn run(args: Args) -> Result<()> {
             }
         });
 
+        if let (Some(world), Some(log)) = (board.world(), truth_log.as_mut()) {
+            for e in world.output().events.as_slice() {
+                info!(t = e.time_s, event = ?e.event, "truth");
+                if let Err(err) = serde_json::to_writer(&mut *log, e)
+                    .map_err(std::io::Error::from)
+                    .and_then(|()| log.write_all(b"\n"))
+                {
+                    log_error.get_or_insert(err);
+                }
+            }
+        }
+
         next += TICK_NS;
         let now = clock::now_ns();
         if now < next {
@@ -181,6 +201,9 @@ pub fn run(args: Args) -> Result<()> {
             warn!("the sent log is incomplete: {e}");
         }
         log.flush().context("cannot write the sent log")?;
+    }
+    if let Some(mut log) = truth_log {
+        log.flush().context("cannot write the truth log")?;
     }
     let json = serde_json::to_string_pretty(&report)?;
     eprintln!("{json}");

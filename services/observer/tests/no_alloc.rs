@@ -1,0 +1,70 @@
+//! `Observer::step` allocates nothing (DESIGN.md: real-time paths allocate nothing after
+//! start-up), not even while it rebuilds the offline reference for a drifted supply.
+//!
+//! Counted with a global allocator that tallies the allocations of the current thread only.
+
+mod common;
+
+use common::*;
+use proprio_gait::Trot;
+use proprio_observer::Observer;
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+
+struct CountingAllocator;
+
+thread_local! {
+    static ALLOCATIONS: Cell<u64> = const { Cell::new(0) };
+}
+
+// SAFETY: every call is forwarded unchanged to the system allocator; the thread-local counter
+// is const-initialised, so counting never allocates or recurses.
+unsafe impl GlobalAlloc for CountingAllocator {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        ALLOCATIONS.with(|n| n.set(n.get() + 1));
+        // SAFETY: same contract as the caller's.
+        unsafe { System.alloc(layout) }
+    }
+
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        // SAFETY: same contract as the caller's.
+        unsafe { System.dealloc(ptr, layout) }
+    }
+
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        ALLOCATIONS.with(|n| n.set(n.get() + 1));
+        // SAFETY: same contract as the caller's.
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static ALLOCATOR: CountingAllocator = CountingAllocator;
+
+fn allocations() -> u64 {
+    ALLOCATIONS.with(|n| n.get())
+}
+
+#[test]
+fn step_allocates_nothing_even_while_rebuilding() {
+    let mut observer = Observer::new(&robot(), &observer_config(), &gait_config()).unwrap();
+    let gait = gait_config();
+    let ground = TrotDriver::new(Trot::ground(&gait, &nominal()).unwrap());
+    let tread = TrotDriver::new(Trot::tread(&gait, &nominal()).unwrap());
+    let mut truth = Truth::new(nominal(), ground.initial(0.0));
+    truth.voltage = 14.5;
+    let mut during_steps = 0;
+    // Ground trot, then the tread trot: both references get rebuilt for 14.5 V.
+    for k in 0..6000u64 {
+        let driver = if k < 3000 { &ground } else { &tread };
+        let t = (k % 3000) as f64 * DT;
+        let state = truth.state(k);
+        let (cmd, status) = driver.command(k, t, &truth.legs, truth.voltage);
+        let before = allocations();
+        observer.step(&state, &cmd, &status);
+        during_steps += allocations() - before;
+        truth.step(&cmd, &no_force);
+    }
+    assert_eq!(observer.rebuilds(), 2);
+    assert_eq!(during_steps, 0);
+}

@@ -1,0 +1,24 @@
+//! The lockstep harness: the simulated board (with a scenario's world behind it), the
+//! gateway's core and a controller, run in one thread on a simulated clock with no sleeping —
+//! faster than real time, and bit-identical for the same scenario and seed.
+//!
+//! Every millisecond, in order (the same order as the processes, without their jitter):
+//! 1. the board ticks: it applies the command frames that arrived, advances the world 1 ms and
+//!    emits its bytes (state frame, hellos, injected faults) exactly as it would on the wire;
+//! 2. the gateway's [`Link`] decodes them at board time + [`FRAME_IN_NS`], maps raw → model
+//!    angles and yields the bus `State`;
+//! 3. the [`Controller`] (the services' step functions; until the behavior exists, a
+//!    [`StandingPd`]) computes a bus `Command` at + [`COMPUTE_NS`];
+//! 4. the next state frame is answered with the newest command, clamped and mapped back, and
+//!    those bytes reach the board before its next tick.
+//!
+//! So the controller's command acts one tick after the state it was computed from, as with
+//! the processes, where the gateway answers each state frame with the newest command on the
+//! bus. The byte path is the real one (encode, COBS, CRC, decode), so link faults of the
+//! scenario behave as over the pseudo-terminal.
+
+mod controller;
+mod harness;
+
+pub use controller::{Controller, StandingPd};
+pub use harness::{Harness, HarnessError, Step, COMPUTE_NS, FRAME_IN_NS};
