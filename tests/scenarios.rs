@@ -37,7 +37,10 @@ fn every_scenario_runs_through_the_simulated_board() {
             .arg(config("robot.toml"));
         let mut gw = Proc::spawn("gateway", gw);
         let mut hold = proprio();
-        hold.args(["hold", "--prefix", &prefix, "--json"]).arg("--robot").arg(config("robot.toml")).stdout(Stdio::piped());
+        hold.args(["hold", "--prefix", &prefix, "--json"])
+            .arg("--robot")
+            .arg(config("robot.toml"))
+            .stdout(Stdio::piped());
         let mut hold = Proc::spawn("hold", hold);
         std::thread::sleep(Duration::from_millis(1500));
         assert!(hold.stop(Duration::from_secs(5)).success(), "{name}: holder");
@@ -54,7 +57,11 @@ fn every_scenario_runs_through_the_simulated_board() {
         assert!(world["fell"].is_null(), "{name}: fell while held standing: {world}");
         assert_eq!(world["stairs_climbed"], 0, "{name}");
         // Standing at the start touches no stair or obstacle: the truth log stays empty.
-        assert_eq!(std::fs::read_to_string(&truth).unwrap(), "", "{name}: truth events while standing");
+        assert_eq!(
+            std::fs::read_to_string(&truth).unwrap(),
+            "",
+            "{name}: truth events while standing"
+        );
         assert!(r["board"]["commands_ok"].as_u64().unwrap() > 500, "{name}: {}", r["board"]);
     }
 }
