@@ -57,6 +57,17 @@ impl Rng {
         (self.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
     }
 
+    /// True with probability `p` (p ≤ 0 never, p ≥ 1 always).
+    pub fn chance(&mut self, p: f64) -> bool {
+        self.uniform() < p
+    }
+
+    /// Uniform integer in `[0, n)`; `n` must be positive. Lemire's multiply-shift: the bias is
+    /// below n/2⁶⁴, far under anything a test could see.
+    pub fn below(&mut self, n: u64) -> u64 {
+        ((u128::from(self.next_u64()) * u128::from(n)) >> 64) as u64
+    }
+
     /// A standard normal sample.
     pub fn gaussian(&mut self) -> f64 {
         if let Some(z) = self.spare.take() {
@@ -112,5 +123,15 @@ mod tests {
         let var = sq / n as f64 - mean * mean;
         assert!(mean.abs() < 0.015, "mean {mean}");
         assert!((var - 1.0).abs() < 0.02, "variance {var}");
+    }
+
+    #[test]
+    fn chance_and_below_have_the_right_rates() {
+        let mut r = Rng::new(1, 2);
+        let n = 100_000;
+        let hits = (0..n).filter(|_| r.chance(0.25)).count();
+        assert!((hits as f64 / n as f64 - 0.25).abs() < 0.005, "{hits}");
+        assert!((0..n).all(|_| r.below(64) < 64));
+        assert!(!r.chance(0.0) && r.chance(1.0));
     }
 }

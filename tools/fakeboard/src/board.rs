@@ -20,9 +20,9 @@ use crate::config::{out_of_range, BoardConfig, BoardError, InitialPose};
 use crate::faults::{Faults, MAX_GARBAGE};
 use crate::physics::{Legs, Physics};
 use crate::report::{BoardCounters, LinkCounters, Report, SentFrame, TruthRecord, WorldRecord};
-use crate::rng::Rng;
 use crate::sensors::Sensors;
 use crate::watchdog::Watchdog;
+use proprio_sim::rng::Rng;
 
 /// One tick of board time, µs.
 pub const TICK_US: u64 = 1000;

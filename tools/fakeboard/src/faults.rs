@@ -4,7 +4,7 @@
 //! hold the host's link statistics against the truth.
 
 use crate::config::{out_of_range, BoardError};
-use crate::rng::Rng;
+use proprio_sim::rng::Rng;
 
 /// Longest garbage burst, bytes.
 pub const MAX_GARBAGE: usize = 64;

@@ -16,7 +16,7 @@
 //! | [`watchdog`]  | command timeout latch and arming                       | —                    |
 //! | [`config`]    | board settings, truth scaling, initial pose            | Table I              |
 //! | [`report`]    | counters, JSON report, sent-frame log                  | —                    |
-//! | [`rng`]       | the seeded noise source                                | —                    |
+//! | `proprio_sim::rng` | the seeded noise source, shared with the world | — |
 //!
 //! ```
 //! use proprio_fakeboard::{Board, BoardConfig, Inbound};
@@ -35,7 +35,6 @@ pub mod config;
 pub mod faults;
 pub mod physics;
 pub mod report;
-pub mod rng;
 pub mod sensors;
 pub mod watchdog;
 

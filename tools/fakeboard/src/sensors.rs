@@ -14,7 +14,7 @@ use proprio_model::LegState;
 use proprio_wire::{State, Status};
 
 use crate::config::{out_of_range, BoardError};
-use crate::rng::Rng;
+use proprio_sim::rng::Rng;
 
 /// Sensor quality.
 #[derive(Debug, Clone, Copy, PartialEq)]
