@@ -117,7 +117,7 @@ impl Board {
             None => {
                 let truth = config.truth.apply(&robot.leg_params());
                 let theta = initial_theta(&truth, &config.initial_pose)?;
-                let delay_ms = config.truth_delay_ms.unwrap_or(robot.actuation.delay_ms);
+                let delay_ms = config.truth.delay_ms.unwrap_or(robot.actuation.delay_ms);
                 let legs = Legs::new(
                     truth,
                     theta,

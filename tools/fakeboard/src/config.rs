@@ -53,129 +53,77 @@ pub(crate) fn out_of_range(
 }
 
 /// Per-parameter factors applied to the nominal (robot.toml) parameters to get the truth the
-/// board simulates, so that an observer using the nominal ones does not match by construction.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct TruthScale {
-    pub i1: f64,
-    pub i2: f64,
-    pub jr: f64,
-    pub kt: f64,
-    pub r: f64,
-    pub m1: f64,
-    pub m2: f64,
-    pub b_j: f64,
-    pub tau_s: f64,
-    pub tau_k: f64,
-    pub b_m: f64,
+/// board simulates (so that an observer using the nominal ones does not match by
+/// construction), and the truth delay: the world's own `[truth]` type, one definition for
+/// scenario files and `--truth` flags.
+pub use proprio_sim::TruthSpec as TruthScale;
+
+/// The keys accepted by [`parse_truth`], spelled as in robot.toml.
+pub const TRUTH_KEYS: [&str; 11] =
+    ["I1", "I2", "Jr", "Kt", "R", "m1", "m2", "b_j", "tau_s", "tau_k", "b_m"];
+
+fn truth_slot<'a>(t: &'a mut TruthScale, key: &str) -> Option<&'a mut f64> {
+    Some(match key {
+        "I1" => &mut t.i1,
+        "I2" => &mut t.i2,
+        "Jr" => &mut t.jr,
+        "Kt" => &mut t.kt,
+        "R" => &mut t.r,
+        "m1" => &mut t.m1,
+        "m2" => &mut t.m2,
+        "b_j" => &mut t.b_j,
+        "tau_s" => &mut t.tau_s,
+        "tau_k" => &mut t.tau_k,
+        "b_m" => &mut t.b_m,
+        _ => return None,
+    })
 }
 
-impl Default for TruthScale {
-    fn default() -> Self {
-        Self::NOMINAL
-    }
-}
-
-impl TruthScale {
-    /// Every factor 1: the truth is robot.toml.
-    pub const NOMINAL: TruthScale = TruthScale {
-        i1: 1.0,
-        i2: 1.0,
-        jr: 1.0,
-        kt: 1.0,
-        r: 1.0,
-        m1: 1.0,
-        m2: 1.0,
-        b_j: 1.0,
-        tau_s: 1.0,
-        tau_k: 1.0,
-        b_m: 1.0,
-    };
-
-    /// The keys accepted by [`TruthScale::set`] and [`TruthScale::parse`], spelled as in
-    /// robot.toml.
-    pub const KEYS: [&'static str; 11] =
-        ["I1", "I2", "Jr", "Kt", "R", "m1", "m2", "b_j", "tau_s", "tau_k", "b_m"];
-
-    fn slot(&mut self, key: &str) -> Option<&mut f64> {
-        Some(match key {
-            "I1" => &mut self.i1,
-            "I2" => &mut self.i2,
-            "Jr" => &mut self.jr,
-            "Kt" => &mut self.kt,
-            "R" => &mut self.r,
-            "m1" => &mut self.m1,
-            "m2" => &mut self.m2,
-            "b_j" => &mut self.b_j,
-            "tau_s" => &mut self.tau_s,
-            "tau_k" => &mut self.tau_k,
-            "b_m" => &mut self.b_m,
-            _ => return None,
-        })
-    }
-
-    /// Sets one factor by its robot.toml name.
-    pub fn set(&mut self, key: &str, factor: f64) -> Result<(), BoardError> {
-        let slot = self.slot(key).ok_or_else(|| {
+/// Parses `I1=1.1,Kt=0.97,...` (whitespace allowed, empty list = nominal) into factors on
+/// the nominal parameters; the delay stays robot.toml's.
+pub fn parse_truth(text: &str) -> Result<TruthScale, BoardError> {
+    let mut scale = TruthScale::NOMINAL;
+    for item in text.split(',').map(str::trim).filter(|s| !s.is_empty()) {
+        let (key, value) = item.split_once('=').ok_or_else(|| {
+            BoardError::Truth(format!("`{item}` is not KEY=FACTOR (e.g. Kt=0.97)"))
+        })?;
+        let factor: f64 = value.trim().parse().map_err(|_| {
+            BoardError::Truth(format!("`{item}`: `{}` is not a number", value.trim()))
+        })?;
+        let slot = truth_slot(&mut scale, key.trim()).ok_or_else(|| {
             BoardError::Truth(format!(
-                "unknown parameter `{key}` (known: {})",
-                Self::KEYS.join(", ")
+                "unknown parameter `{}` (known: {})",
+                key.trim(),
+                TRUTH_KEYS.join(", ")
             ))
         })?;
         *slot = factor;
-        Ok(())
     }
+    Ok(scale)
+}
 
-    /// Parses `I1=1.1,Kt=0.97,...` (whitespace allowed, empty list = nominal).
-    pub fn parse(text: &str) -> Result<Self, BoardError> {
-        let mut scale = Self::NOMINAL;
-        for item in text.split(',').map(str::trim).filter(|s| !s.is_empty()) {
-            let (key, value) = item.split_once('=').ok_or_else(|| {
-                BoardError::Truth(format!("`{item}` is not KEY=FACTOR (e.g. Kt=0.97)"))
-            })?;
-            let factor: f64 = value.trim().parse().map_err(|_| {
-                BoardError::Truth(format!("`{item}`: `{}` is not a number", value.trim()))
-            })?;
-            scale.set(key.trim(), factor)?;
-        }
-        Ok(scale)
-    }
-
-    /// The truth parameters: `nominal` with each factor applied.
-    pub fn apply(&self, nominal: &LegParams) -> LegParams {
-        LegParams {
-            i1: nominal.i1 * self.i1,
-            i2: nominal.i2 * self.i2,
-            jr: nominal.jr * self.jr,
-            kt: nominal.kt * self.kt,
-            r: nominal.r * self.r,
-            m1: nominal.m1 * self.m1,
-            m2: nominal.m2 * self.m2,
-            b_j: nominal.b_j * self.b_j,
-            tau_s: nominal.tau_s * self.tau_s,
-            tau_k: nominal.tau_k * self.tau_k,
-            b_m: nominal.b_m * self.b_m,
-            ..*nominal
+fn validate_truth(t: &TruthScale) -> Result<(), BoardError> {
+    let TruthScale { i1, i2, jr, kt, r, m1, m2, b_j, tau_s, tau_k, b_m, delay_ms } = *t;
+    // Inertias, masses and motor constants must stay physical; friction may be switched off
+    // entirely.
+    for (key, f) in
+        [("I1", i1), ("I2", i2), ("Jr", jr), ("Kt", kt), ("R", r), ("m1", m1), ("m2", m2)]
+    {
+        if !(f.is_finite() && f > 0.0 && f <= 10.0) {
+            return Err(out_of_range(&format!("truth.{key}"), f, "> 0 and <= 10"));
         }
     }
-
-    fn validate(&self) -> Result<(), BoardError> {
-        let TruthScale { i1, i2, jr, kt, r, m1, m2, b_j, tau_s, tau_k, b_m } = *self;
-        // Inertias, masses and motor constants must stay physical; friction may be switched
-        // off entirely.
-        for (key, f) in
-            [("I1", i1), ("I2", i2), ("Jr", jr), ("Kt", kt), ("R", r), ("m1", m1), ("m2", m2)]
-        {
-            if !(f.is_finite() && f > 0.0 && f <= 10.0) {
-                return Err(out_of_range(&format!("truth.{key}"), f, "> 0 and <= 10"));
-            }
+    for (key, f) in [("b_j", b_j), ("tau_s", tau_s), ("tau_k", tau_k), ("b_m", b_m)] {
+        if !(f.is_finite() && (0.0..=10.0).contains(&f)) {
+            return Err(out_of_range(&format!("truth.{key}"), f, "0 to 10"));
         }
-        for (key, f) in [("b_j", b_j), ("tau_s", tau_s), ("tau_k", tau_k), ("b_m", b_m)] {
-            if !(f.is_finite() && (0.0..=10.0).contains(&f)) {
-                return Err(out_of_range(&format!("truth.{key}"), f, "0 to 10"));
-            }
-        }
-        Ok(())
     }
+    if let Some(d) = delay_ms {
+        if !(d.is_finite() && (0.0..=50.0).contains(&d)) {
+            return Err(out_of_range("truth.delay_ms", d, "0 to 50 ms"));
+        }
+    }
+    Ok(())
 }
 
 /// Where the legs start, at rest.
@@ -216,10 +164,8 @@ pub struct BoardConfig {
     pub supply_v: Option<f64>,
     /// Linear supply sag, V/s (the voltage never goes below 0).
     pub sag_v_per_s: f64,
-    /// Truth parameter factors.
+    /// Truth parameter factors and actuation delay (`delay_ms: None` → robot.toml's).
     pub truth: TruthScale,
-    /// Truth actuation delay, ms; `None` → robot.toml's `actuation.delay_ms`.
-    pub truth_delay_ms: Option<f64>,
     pub initial_pose: InitialPose,
     pub sensors: SensorConfig,
     pub faults: FaultConfig,
@@ -237,7 +183,7 @@ impl BoardConfig {
             seed: scenario.run.seed,
             supply_v: scenario.power.voltage,
             sag_v_per_s: scenario.power.sag_v_per_s,
-            truth_delay_ms: scenario.truth.delay_ms,
+            truth: scenario.truth,
             sensors: SensorConfig {
                 encoder_bits: scenario.sensors.encoder_bits,
                 encoder_noise_rad: scenario.sensors.encoder_noise,
@@ -267,7 +213,6 @@ impl Default for BoardConfig {
             supply_v: None,
             sag_v_per_s: 0.0,
             truth: TruthScale::NOMINAL,
-            truth_delay_ms: None,
             initial_pose: InitialPose::STANDING,
             sensors: SensorConfig::default(),
             faults: FaultConfig::default(),
@@ -293,12 +238,7 @@ impl BoardConfig {
         if !(self.sag_v_per_s.is_finite() && (0.0..=60.0).contains(&self.sag_v_per_s)) {
             return Err(out_of_range("sag_v_per_s", self.sag_v_per_s, "0 to 60 V/s"));
         }
-        if let Some(d) = self.truth_delay_ms {
-            if !(d.is_finite() && (0.0..=50.0).contains(&d)) {
-                return Err(out_of_range("truth_delay_ms", d, "0 to 50 ms"));
-            }
-        }
-        self.truth.validate()?;
+        validate_truth(&self.truth)?;
         self.sensors.validate()?;
         self.faults.validate()?;
         Ok(())
@@ -311,25 +251,25 @@ mod tests {
 
     #[test]
     fn truth_list_parses_and_names_bad_items() {
-        let s = TruthScale::parse(" I1=1.1, Kt=0.97 ,tau_s=0").unwrap();
+        let s = parse_truth(" I1=1.1, Kt=0.97 ,tau_s=0").unwrap();
         assert_eq!(s.i1, 1.1);
         assert_eq!(s.kt, 0.97);
         assert_eq!(s.tau_s, 0.0);
         assert_eq!(s.r, 1.0);
-        assert_eq!(TruthScale::parse("").unwrap(), TruthScale::NOMINAL);
-        let e = TruthScale::parse("Q=2").unwrap_err().to_string();
+        assert_eq!(parse_truth("").unwrap(), TruthScale::NOMINAL);
+        let e = parse_truth("Q=2").unwrap_err().to_string();
         assert!(e.contains("unknown parameter `Q`"), "{e}");
-        assert!(TruthScale::parse("Kt").is_err());
-        assert!(TruthScale::parse("Kt=abc").is_err());
+        assert!(parse_truth("Kt").is_err());
+        assert!(parse_truth("Kt=abc").is_err());
         let bad =
-            BoardConfig { truth: TruthScale::parse("Kt=0").unwrap(), ..BoardConfig::default() };
+            BoardConfig { truth: parse_truth("Kt=0").unwrap(), ..BoardConfig::default() };
         assert!(bad.validate().unwrap_err().to_string().contains("truth.Kt"));
     }
 
     #[test]
     fn scale_applies_to_the_named_parameter_only() {
         let nominal = LegParams::TABLE_I;
-        let truth = TruthScale::parse("R=2").unwrap().apply(&nominal);
+        let truth = parse_truth("R=2").unwrap().apply(&nominal);
         assert_eq!(truth.r, 2.0 * nominal.r);
         assert_eq!(truth.kt, nominal.kt);
         assert_eq!(truth.l1, nominal.l1);

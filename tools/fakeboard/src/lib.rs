@@ -39,7 +39,7 @@ pub mod sensors;
 pub mod watchdog;
 
 pub use board::{Board, Inbound, Tick, TickEvents, MAX_FRAMES_PER_TICK, TICK_US};
-pub use config::{BoardConfig, BoardError, InitialPose, TruthScale};
+pub use config::{parse_truth, BoardConfig, BoardError, InitialPose, TruthScale, TRUTH_KEYS};
 pub use faults::{FaultConfig, Stall, MAX_GARBAGE};
 pub use report::{
     BoardCounters, LinkCounters, Report, RxCounters, SentFrame, SentLog, WorldRecord,

@@ -41,11 +41,11 @@ impl Legs {
         let dt = tick_s / f64::from(substeps);
         let line = DelayLine::new(delay_s, dt).map_err(|e| match e {
             DelayError::TooLong { max_s, .. } => out_of_range(
-                "truth_delay_ms",
+                "truth.delay_ms",
                 delay_s * 1e3,
                 format!("0 to {:.1} ms at {substeps} substeps per tick", max_s * 1e3),
             ),
-            DelayError::Invalid { .. } => out_of_range("truth_delay_ms", delay_s * 1e3, ">= 0"),
+            DelayError::Invalid { .. } => out_of_range("truth.delay_ms", delay_s * 1e3, ">= 0"),
         })?;
         Ok(Self {
             params,

@@ -82,7 +82,10 @@ fn ticks_until_motion(delay_ms: f64, step_at: u32) -> u32 {
     // Without gravity the legs rest wherever they are, so any motion is the step's.
     robot.world.g = 0.0;
     let config = BoardConfig {
-        truth_delay_ms: Some(delay_ms),
+        truth: proprio_fakeboard::TruthScale {
+            delay_ms: Some(delay_ms),
+            ..proprio_fakeboard::TruthScale::NOMINAL
+        },
         sensors: SensorConfig::IDEAL,
         ..BoardConfig::default()
     };
@@ -114,10 +117,16 @@ fn the_default_truth_delay_is_robot_toml_s() {
     let robot = robot();
     let board = Board::new(&robot, &BoardConfig::default()).unwrap();
     assert_eq!(board.truth_delay_ms(), robot.actuation.delay_ms);
-    let too_long =
-        BoardConfig { truth_delay_ms: Some(5.0), substeps: 200, ..BoardConfig::default() };
+    let too_long = BoardConfig {
+        truth: proprio_fakeboard::TruthScale {
+            delay_ms: Some(5.0),
+            ..proprio_fakeboard::TruthScale::NOMINAL
+        },
+        substeps: 200,
+        ..BoardConfig::default()
+    };
     let err = Board::new(&robot, &too_long).unwrap_err().to_string();
-    assert!(err.starts_with("truth_delay_ms = 5"), "{err}");
+    assert!(err.starts_with("truth.delay_ms = 5"), "{err}");
 }
 
 #[test]
@@ -372,7 +381,7 @@ fn supply_sags_linearly_and_is_reported() {
 fn truth_scaling_and_bad_poses_are_checked() {
     let robot = robot();
     let config = BoardConfig {
-        truth: proprio_fakeboard::TruthScale::parse("I1=1.2,Kt=0.9").unwrap(),
+        truth: proprio_fakeboard::parse_truth("I1=1.2,Kt=0.9").unwrap(),
         ..BoardConfig::default()
     };
     let board = Board::new(&robot, &config).unwrap();

@@ -2,7 +2,7 @@
 
 use std::path::PathBuf;
 
-use crate::{BoardConfig, FaultConfig, InitialPose, SensorConfig, Stall, TruthScale};
+use crate::{parse_truth, BoardConfig, FaultConfig, InitialPose, SensorConfig, Stall, TruthScale};
 use anyhow::{bail, Context, Result};
 use clap::Parser;
 use proprio_model::Vec2;
@@ -139,8 +139,10 @@ impl Args {
             substeps: self.substeps,
             supply_v: self.supply_v,
             sag_v_per_s: self.sag_v_per_s,
-            truth: TruthScale::parse(&self.truth).context("--truth")?,
-            truth_delay_ms: self.truth_delay_ms,
+            truth: TruthScale {
+                delay_ms: self.truth_delay_ms,
+                ..parse_truth(&self.truth).context("--truth")?
+            },
             initial_pose,
             sensors: SensorConfig {
                 encoder_bits: self.encoder_bits,
