@@ -5,7 +5,7 @@
 
 use std::fmt;
 
-use proprio_model::{LegParams, Vec2};
+use proprio_model::Vec2;
 
 use crate::faults::{FaultConfig, Stall};
 use crate::sensors::SensorConfig;
@@ -268,7 +268,7 @@ mod tests {
 
     #[test]
     fn scale_applies_to_the_named_parameter_only() {
-        let nominal = LegParams::TABLE_I;
+        let nominal = proprio_model::LegParams::TABLE_I;
         let truth = parse_truth("R=2").unwrap().apply(&nominal);
         assert_eq!(truth.r, 2.0 * nominal.r);
         assert_eq!(truth.kt, nominal.kt);
