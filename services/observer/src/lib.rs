@@ -10,6 +10,8 @@
 //! - [`detect`] — stair, obstacle and touchdown rules with debounce.
 //! - [`config`] — `config/observer.toml`.
 //! - [`ring`] — the fixed-size history rings.
+//! - [`app`] — the imperative shell run by `proprio-observer` and `proprio observer`: the
+//!   bus, pairing each state with its command and the behavior's status, tracing, the report.
 //!
 //! # Which PWM the observer uses
 //! The motors are driven through the gateway, which clamps each command to the drivers' limit
@@ -26,6 +28,7 @@
 //! `State::seq` clears the online history and restarts the momentum observer, which are
 //! valid again after H samples.
 
+pub mod app;
 pub mod config;
 pub mod detect;
 pub mod momentum;

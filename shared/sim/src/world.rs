@@ -74,8 +74,9 @@ pub struct ToeContact {
     /// The feature pressed deepest at the end of the tick among those that carry force
     /// (`None`: free).
     pub kind: ContactKind,
-    /// Ground force on the toe, world frame, N: the mean over the tick's substeps (what a
-    /// 1 kHz estimate of the toe force should be compared with).
+    /// Ground force on the toe, world frame, N, plus any external force set with
+    /// [`World::set_external_toe_force`]: the mean over the tick's substeps (what a 1 kHz
+    /// estimate of the toe force should be compared with).
     pub force: Vec2,
     /// Penetration into that feature at the end of the tick, m (0 when free).
     pub penetration: f64,
@@ -145,6 +146,8 @@ pub struct World {
     /// Stick anchors of the toes and of the outline points that touch (see
     /// [`crate::contact`]); `None` while free.
     toe_anchor: [Option<Vec2>; 4],
+    /// External forces on the toes, world frame, N ([`World::set_external_toe_force`]).
+    external: [Vec2; 4],
     outline_anchor: [Option<Vec2>; OUTLINE_POINTS],
     body_contact: ContactKind,
     out: TickOutput,
@@ -242,6 +245,7 @@ impl World {
             ticks: 0,
             toes: [ToeContact::default(); 4],
             toe_anchor: [None; 4],
+            external: [Vec2::zeros(); 4],
             outline_anchor: [None; OUTLINE_POINTS],
             body_contact: ContactKind::None,
             out: TickOutput::default(),
@@ -358,6 +362,9 @@ impl World {
                     }
                 }
             }
+            // A test's push on the toe acts like any contact: on the leg and, through the hip,
+            // on the body.
+            f += self.external[leg];
             self.toes[leg] = ToeContact { kind, force: f, penetration: deepest, position: toe };
             toe_f[leg] = f;
             net_f += f;
@@ -463,6 +470,28 @@ impl World {
             self.truth.body_touch(t, kind);
         }
         kind
+    }
+
+    /// Applies `force_world` (N, world frame) to toe `leg` (0..4) from the next tick on, in
+    /// every substep until changed; zero clears it. It adds to the terrain's contact force: it
+    /// acts on the leg as a toe force (paper eq. 1, `+ Jᵀ·F` in the leg frame) and, through the
+    /// hip, on a free body, and it is part of the tick's [`ToeContact::force`] (which a toe
+    /// force estimate is compared with). It does not make a contact: [`ToeContact::kind`] and
+    /// the truth events see only the terrain. For tests that push a leg with a known force; a
+    /// `leg` out of range or a non-finite force is ignored. Allocates nothing.
+    pub fn set_external_toe_force(&mut self, leg: usize, force_world: Vec2) {
+        if let Some(f) = self.external.get_mut(leg) {
+            if force_world.iter().all(|x| x.is_finite()) {
+                *f = force_world;
+            }
+        }
+    }
+
+    /// The external force on toe `leg` set by
+    /// [`set_external_toe_force`](Self::set_external_toe_force), world frame, N (zero for a leg
+    /// out of range).
+    pub fn external_toe_force(&self, leg: usize) -> Vec2 {
+        self.external.get(leg).copied().unwrap_or_else(Vec2::zeros)
     }
 
     /// The last tick's output (before the first tick: the start state).

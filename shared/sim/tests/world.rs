@@ -130,3 +130,36 @@ fn a_programmatic_scenario_is_validated_too() {
     let msg = World::new(&scenario, &robot).unwrap_err().to_string();
     assert!(msg.contains("world.friction = -1") && msg.contains("0 to 2"), "{msg}");
 }
+
+#[test]
+fn an_external_toe_force_pushes_that_toe_until_cleared() {
+    let robot = robot();
+    let mut scenario = scenario("free-swing.toml");
+    scenario.sensors = proprio_sim::SensorSpec::IDEAL;
+    let mut world = World::new(&scenario, &robot).unwrap();
+    let params = *world.params();
+    let hold = Hold::all(&params, UNDER_HIP);
+    run(&mut world, &hold, 500, |_| {});
+    let push = Vec2::new(8.0, 3.0);
+    world.set_external_toe_force(0, push);
+    // Out of range or non-finite: ignored.
+    world.set_external_toe_force(4, push);
+    world.set_external_toe_force(1, Vec2::new(f64::NAN, 0.0));
+    assert_eq!(world.external_toe_force(0), push);
+    assert_eq!(world.external_toe_force(1), Vec2::zeros());
+    let toe = |w: &World, leg: usize| w.output().toes[leg].position - w.output().body.position();
+    let before = [toe(&world, 0), toe(&world, 1)];
+    run(&mut world, &hold, 200, |out| {
+        assert!((out.toes[0].force - push).norm() < 1e-12, "{:?}", out.toes[0]);
+        assert_eq!(out.toes[1].force, Vec2::zeros());
+        assert!(!out.toes[0].kind.is_contact());
+    });
+    // The PD spring gives way in the direction of the push; the other leg stays.
+    let moved = toe(&world, 0) - before[0];
+    assert!(moved.dot(&push) / push.norm() > 0.005, "toe moved {moved:?}");
+    assert!((toe(&world, 1) - before[1]).norm() < 1e-6);
+    world.set_external_toe_force(0, Vec2::zeros());
+    run(&mut world, &hold, 500, |out| assert_eq!(out.toes[0].force, Vec2::zeros()));
+    assert!((toe(&world, 0) - before[0]).norm() < 1e-3, "back after clearing");
+    assert!(world.events().is_empty(), "a push is no contact");
+}

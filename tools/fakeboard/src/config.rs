@@ -261,8 +261,7 @@ mod tests {
         assert!(e.contains("unknown parameter `Q`"), "{e}");
         assert!(parse_truth("Kt").is_err());
         assert!(parse_truth("Kt=abc").is_err());
-        let bad =
-            BoardConfig { truth: parse_truth("Kt=0").unwrap(), ..BoardConfig::default() };
+        let bad = BoardConfig { truth: parse_truth("Kt=0").unwrap(), ..BoardConfig::default() };
         assert!(bad.validate().unwrap_err().to_string().contains("truth.Kt"));
     }
 

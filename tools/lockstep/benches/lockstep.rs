@@ -14,9 +14,19 @@ fn standing(c: &mut Criterion) {
     let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../config");
     let robot: proprio_config::RobotConfig = proprio_config::load(dir.join("robot.toml")).unwrap();
     let scenario = Scenario::load(dir.join("scenarios/stairs.toml")).unwrap();
-    let limits = Limits { command_timeout_ns: 5_000_000, max_pwm: 1.0, i_max: robot.motor.i_max, r: robot.motor.r };
+    let limits = Limits {
+        command_timeout_ns: 5_000_000,
+        max_pwm: 1.0,
+        i_max: robot.motor.i_max,
+        r: robot.motor.r,
+    };
     let make = || {
-        let pd = StandingPd::new(&robot.leg_params(), Vec2::new(0.0, -0.2), PdGains { kp: 1.2, kd: 0.015 }).unwrap();
+        let pd = StandingPd::new(
+            &robot.leg_params(),
+            Vec2::new(0.0, -0.2),
+            PdGains { kp: 1.2, kd: 0.015 },
+        )
+        .unwrap();
         Harness::new(&robot, &scenario, None, limits, pd).unwrap()
     };
     c.bench_function("lockstep harness standing, 1 s simulated (1000 ticks)", |b| {

@@ -6,16 +6,21 @@
 //! - `proprio hold`: a PD command source holding every leg at one pose.
 //! - `proprio fakeboard`: the simulated motor board (the same as `proprio-fakeboard`).
 //! - `proprio loopback`: the link self-test — board, gateway and holder as processes.
+//! - `proprio observer`: the observer service (the same as `proprio-observer`).
+//! - `proprio trot`: a command source trotting in place, publishing the behavior's status.
+//! - `proprio experiment table2`: the paper's Table II and Figs. 3–4 on the simulated robot.
 //!
 //! The services run as subcommands of this one binary too, so that `cargo run -p proprio`
 //! alone builds everything a run starts: the supervisor starts `proprio <service>` children
 //! from its own executable.
 
 mod args;
+mod experiment;
 mod hold;
 mod loopback;
 mod model_eval;
 mod supervise;
+mod trot;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -48,6 +53,12 @@ enum Command {
     Fakeboard(proprio_fakeboard::app::Args),
     /// Self-test of the link: simulated board, gateway and a PD holder, with counters and timing.
     Loopback(loopback::LoopbackArgs),
+    /// Run the observer service: residuals, toe forces and detections at 1 kHz.
+    Observer(proprio_observer::app::ObserverArgs),
+    /// Trot in place with PD and publish the behavior's status (a command source for tests).
+    Trot(trot::TrotArgs),
+    /// The paper's experiments on the simulated robot (Table II, Figs. 3–4).
+    Experiment(experiment::ExperimentArgs),
 }
 
 #[derive(Subcommand)]
@@ -70,6 +81,9 @@ fn main() -> ExitCode {
         Command::Hold(args) => hold::run(&args),
         Command::Fakeboard(args) => proprio_fakeboard::app::run(args),
         Command::Loopback(args) => loopback::run(&args),
+        Command::Observer(args) => proprio_observer::app::run(&args),
+        Command::Trot(args) => trot::run(&args),
+        Command::Experiment(args) => experiment::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -1,0 +1,447 @@
+//! The observer's imperative shell: bus, signals, tracing and the exit report, around
+//! [`Observer::step`](crate::Observer::step).
+//!
+//! Lifecycle, all on the calling thread (iceoryx2 ports are not `Send`):
+//! 1. load `robot.toml`, `observer.toml` and `gait.toml` and build the observer (this
+//!    simulates the offline references: tens of ms); open the bus under the prefix;
+//! 2. every state sample (the gateway's `state` topic wakes the loop, 1 kHz): take the command
+//!    computed from that sample — the one whose `state_seq` matches, waiting for it up to
+//!    `--command-wait-us`, else the newest there is (counted) — and the behavior status that
+//!    went with it, run the observer, publish its [`Residuals`] on `residuals`;
+//! 3. every detection is traced at debug level, stair and obstacle detections at info;
+//! 4. on SIGINT/SIGTERM (or `--seconds`), write the report (`--report`).
+//!
+//! While the board reports its motors off (not armed, or its watchdog latched, in
+//! `State::board_status`) the observer is given zero PWM, which is what the board applies, and
+//! the status without its gait: the legs follow no schedule then (counted as `board_off`).
+//!
+//! # Pairing state, command and status
+//! A command source publishes, for each state it computes from, its [`BehaviorStatus`] and then
+//! its [`Command`], with `status.seq == command.seq` (as `proprio trot` and the lockstep
+//! crate's `TrotSchedule` do): the status that goes with a state is the one with the seq of the
+//! command whose `state_seq` is the state's. A status with another seq falls back to the newest
+//! one (a source that does not number them alike). When no command was computed from a state
+//! (the source skipped it, or was too slow), the newest command is used and the newest status
+//! *without its gait* — its phases belong to another sample, and offline residuals at the wrong
+//! phase would look like a stair — so that sample has online residuals but no offline ones and
+//! no schedule-based detections (counted as `status_unpaired`).
+//!
+//! The loop never blocks on a slower process: a missing command or status is replaced as
+//! above (or, before the first one, zero PWM and standing), and states queued while it was
+//! busy are processed in order (up to a subscriber's queue of 16; older ones are lost and the
+//! observer restarts its history at the gap). Nothing on the loop allocates: the detections
+//! kept for the report live in a list reserved at start ([`REPORT_DETECTIONS`]; later ones are
+//! counted only).
+
+use crate::{Observer, ObserverConfig, SAMPLE_PERIOD_S};
+use anyhow::Context;
+use proprio_bus::{
+    monotonic_ns, qos, BehaviorStatus, Bus, Command, Detection, DetectionKind, GaitId, Publisher,
+    Residuals, State, Subscriber, Topic, Wake,
+};
+use proprio_config::RobotConfig;
+use proprio_gait::GaitConfig;
+use proprio_gateway::latency::Histogram;
+use proprio_wire::Status;
+use serde_json::json;
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+use tracing::{debug, info, info_span, warn};
+
+/// Detections the report lists at most (all are counted).
+pub const REPORT_DETECTIONS: usize = 4096;
+/// Commands and statuses remembered for pairing with their state.
+const HISTORY: usize = 16;
+
+/// `proprio-observer` / `proprio observer` arguments.
+#[derive(clap::Args, Debug, Clone)]
+pub struct ObserverArgs {
+    /// iceoryx2 service prefix of the gateway and the behavior (or `proprio trot`).
+    #[arg(long, default_value = "proprio")]
+    pub prefix: String,
+    /// Robot description (Table I, delay, current limit).
+    #[arg(long, default_value = "config/robot.toml")]
+    pub robot: PathBuf,
+    /// Observer settings.
+    #[arg(long, default_value = "config/observer.toml")]
+    pub config: PathBuf,
+    /// Gaits (the offline references and the stair window).
+    #[arg(long, default_value = "config/gait.toml")]
+    pub gait: PathBuf,
+    /// Stop after this many seconds (default: run until SIGINT/SIGTERM).
+    #[arg(long)]
+    pub seconds: Option<f64>,
+    /// Write cycles, detections and compute times as JSON to this file at exit.
+    #[arg(long)]
+    pub report: Option<PathBuf>,
+    /// How long to wait for the command computed from a state before using the newest one, µs.
+    #[arg(long, default_value_t = 500)]
+    pub command_wait_us: u64,
+}
+
+/// Counters of the loop.
+#[derive(Debug, Default, Clone, Copy)]
+struct Counters {
+    cycles: u64,
+    /// Missing state sequence numbers (sum of gaps).
+    seq_gaps: u64,
+    /// Cycles whose command matched the state's sequence.
+    commands_matched: u64,
+    /// Cycles that used an older command (none matched in time).
+    commands_newest: u64,
+    /// Cycles with no command at all yet (zero PWM assumed).
+    commands_none: u64,
+    /// Cycles with no behavior status yet (standing assumed).
+    status_none: u64,
+    /// Cycles whose status is not the one published with their command (see the module docs).
+    status_unpaired: u64,
+    /// Cycles in which the board reported its motors off (disarmed or watchdog latched).
+    board_off: u64,
+    offline_valid: u64,
+    online_valid: u64,
+    detections_total: u64,
+}
+
+/// The samples of a topic seen most recently, to find the one that goes with a state.
+struct History<T: Copy> {
+    ring: [T; HISTORY],
+    len: usize,
+    next: usize,
+    newest: Option<T>,
+}
+
+impl<T: Copy + Default> History<T> {
+    fn new() -> Self {
+        Self { ring: [T::default(); HISTORY], len: 0, next: 0, newest: None }
+    }
+
+    fn push(&mut self, c: T) {
+        self.ring[self.next] = c;
+        self.next = (self.next + 1) % HISTORY;
+        self.len = (self.len + 1).min(HISTORY);
+        self.newest = Some(c);
+    }
+
+    fn find(&self, mut pred: impl FnMut(&T) -> bool) -> Option<T> {
+        self.ring[..self.len].iter().copied().find(|c| pred(c))
+    }
+}
+
+/// A topic read in order: `data` queues every sample (up to the subscriber's buffer) and is
+/// drained; `wake` only sleeps until the next one arrives. (A subscriber's own `wait` returns
+/// the newest sample and drops older ones; two subscribers of one topic each get every sample.)
+struct Queue<T: proprio_bus::Payload> {
+    wake: Subscriber<T>,
+    data: Subscriber<T>,
+}
+
+impl<T: proprio_bus::Payload> Queue<T> {
+    fn new(events: &Bus, polled: &Bus, topic: Topic) -> Result<Self, proprio_bus::BusError> {
+        Ok(Self {
+            wake: events.subscriber_with_buffer::<T>(topic, 1)?,
+            data: polled.subscriber_with_buffer::<T>(topic, qos::MAX_SUBSCRIBER_BUFFER)?,
+        })
+    }
+
+    /// Calls `f` with every queued sample, oldest first; returns how many.
+    fn drain(&self, f: impl FnMut(T)) -> Result<usize, proprio_bus::BusError> {
+        self.data.drain(f)
+    }
+
+    /// Sleeps until a sample arrives (or one arrived since the last wait), a signal, or
+    /// `timeout`.
+    fn wait(&self, timeout: Duration) -> Result<(), proprio_bus::BusError> {
+        self.wake.wait(timeout).map(|_| ())
+    }
+}
+
+struct Ports {
+    states: Queue<State>,
+    commands: Queue<Command>,
+    behavior: Subscriber<BehaviorStatus>,
+    residuals: Publisher<Residuals>,
+}
+
+/// Runs the observer until a signal or `--seconds`.
+pub fn run(args: &ObserverArgs) -> anyhow::Result<()> {
+    let robot: RobotConfig = proprio_config::load(&args.robot)?;
+    let config: ObserverConfig = proprio_config::load(&args.config)?;
+    let gait: GaitConfig = proprio_config::load(&args.gait)?;
+    let mut observer =
+        Observer::new(&robot, &config, &gait).context("cannot build the observer")?;
+    let bus = Bus::named(&args.prefix, "observer", Wake::Event)?;
+    // Subscribers that are only drained: no event listener, whose notifications would pile up.
+    let polled = Bus::named(&args.prefix, "observer-queues", Wake::Spin)?;
+    let buffer = qos::MAX_SUBSCRIBER_BUFFER;
+    let ports = Ports {
+        states: Queue::new(&bus, &polled, Topic::State)?,
+        commands: Queue::new(&bus, &polled, Topic::Command)?,
+        behavior: polled.subscriber_with_buffer::<BehaviorStatus>(Topic::Behavior, buffer)?,
+        residuals: bus.publisher::<Residuals>(Topic::Residuals)?,
+    };
+    let stop = Arc::new(AtomicBool::new(false));
+    for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+        signal_hook::flag::register(sig, Arc::clone(&stop))
+            .context("cannot install signal handler")?;
+    }
+    let until = args.seconds.map(|s| Instant::now() + Duration::from_secs_f64(s));
+    let stopping = || stop.load(Ordering::Relaxed) || until.is_some_and(|t| Instant::now() >= t);
+
+    let span = info_span!("observer", prefix = %args.prefix);
+    let _enter = span.enter();
+    info!(
+        model = ?config.online.model,
+        horizon_ms = config.online.horizon_ms,
+        update_every_ms = config.online.update_every_ms,
+        "observer ready"
+    );
+
+    let mut lp = Loop {
+        observer: &mut observer,
+        ports: &ports,
+        wait: Duration::from_micros(args.command_wait_us),
+        commands: History::new(),
+        statuses: History::new(),
+        last_seq: None,
+        n: Counters::default(),
+        compute: Histogram::new(),
+        state_to_residuals: Histogram::new(),
+        detections: Vec::with_capacity(REPORT_DETECTIONS),
+    };
+    let mut queued = [State::default(); qos::MAX_SUBSCRIBER_BUFFER];
+    while !stopping() {
+        // Everything that queued up while busy, in order; else sleep until the next sample.
+        let mut count = 0;
+        ports.states.drain(|s| {
+            if count < queued.len() {
+                queued[count] = s;
+                count += 1;
+            }
+        })?;
+        if count == 0 {
+            ports.states.wait(Duration::from_millis(20))?;
+            continue;
+        }
+        for s in &queued[..count] {
+            lp.cycle(s)?;
+        }
+    }
+
+    let n = lp.n;
+    info!(
+        cycles = n.cycles,
+        detections = n.detections_total,
+        commands_newest = n.commands_newest,
+        compute_p99_us = lp.compute.quantile_us(0.99),
+        "observer stopped"
+    );
+    if let Some(path) = &args.report {
+        let json = report_json(&lp, &*lp.observer);
+        std::fs::write(path, serde_json::to_string_pretty(&json)?)
+            .with_context(|| format!("cannot write the report {}", path.display()))?;
+    }
+    Ok(())
+}
+
+struct Loop<'a> {
+    observer: &'a mut Observer,
+    ports: &'a Ports,
+    wait: Duration,
+    commands: History<Command>,
+    statuses: History<BehaviorStatus>,
+    last_seq: Option<u64>,
+    n: Counters,
+    compute: Histogram,
+    state_to_residuals: Histogram,
+    detections: Vec<Detection>,
+}
+
+impl Loop<'_> {
+    /// One state sample.
+    fn cycle(&mut self, s: &State) -> anyhow::Result<()> {
+        if let Some(last) = self.last_seq {
+            if s.seq > last.wrapping_add(1) {
+                self.n.seq_gaps += s.seq - last - 1;
+            }
+        }
+        self.last_seq = Some(s.seq);
+
+        let command = self.command_for(s)?;
+        // The command source publishes its status before the command: read it after.
+        let statuses = &mut self.statuses;
+        self.ports.behavior.drain(|b| statuses.push(b))?;
+        let status = match (command, self.statuses.newest) {
+            (_, None) => {
+                self.n.status_none += 1;
+                BehaviorStatus::default()
+            }
+            (Some(c), Some(newest)) => {
+                self.statuses.find(|b| b.seq == c.seq).unwrap_or_else(|| {
+                    self.n.status_unpaired += 1;
+                    newest
+                })
+            }
+            (None, Some(newest)) => {
+                self.n.status_unpaired += 1;
+                BehaviorStatus { gait: GaitId::None.code(), ..newest }
+            }
+        };
+        let mut pwm = command.or(self.commands.newest).map_or([0.0; 8], |c| c.pwm);
+        // A board that is not driving its motors (disarmed, or its watchdog latched) applies
+        // zero PWM, whatever was commanded, and the legs follow no schedule.
+        let board = Status(s.board_status);
+        let status = if board.contains(Status::ARMED) && !board.contains(Status::WATCHDOG_TIMEOUT) {
+            status
+        } else {
+            self.n.board_off += 1;
+            pwm = [0.0; 8];
+            BehaviorStatus { gait: GaitId::None.code(), ..status }
+        };
+
+        let t0 = monotonic_ns();
+        let r = *self.observer.step(s, &pwm, &status);
+        let t1 = monotonic_ns();
+        self.ports.residuals.send(r)?;
+        self.compute.record_ns(t1.saturating_sub(t0));
+        if s.received_ns > 0 {
+            self.state_to_residuals.record_ns(monotonic_ns().saturating_sub(s.received_ns));
+        }
+        self.n.cycles += 1;
+        self.n.offline_valid += u64::from(r.offline_valid);
+        self.n.online_valid += u64::from(r.online_valid);
+        if r.detections_total > self.n.detections_total {
+            self.n.detections_total = r.detections_total;
+            self.detected(&r.detection);
+        }
+        Ok(())
+    }
+
+    /// The command computed from `s`, waiting for it a little; `None` if it did not come.
+    fn command_for(&mut self, s: &State) -> anyhow::Result<Option<Command>> {
+        let commands = &mut self.commands;
+        self.ports.commands.drain(|c| commands.push(c))?;
+        let deadline = Instant::now() + self.wait;
+        loop {
+            if let Some(c) = self.commands.find(|c| c.state_seq == s.seq) {
+                self.n.commands_matched += 1;
+                return Ok(Some(c));
+            }
+            // A command computed from a later state: the one for `s` will not come.
+            let passed = self.commands.newest.is_some_and(|c| c.state_seq > s.seq);
+            let now = Instant::now();
+            if passed || now >= deadline {
+                break;
+            }
+            self.ports.commands.wait(deadline - now)?;
+            let commands = &mut self.commands;
+            self.ports.commands.drain(|c| commands.push(c))?;
+        }
+        if self.commands.newest.is_some() {
+            self.n.commands_newest += 1;
+        } else {
+            self.n.commands_none += 1;
+        }
+        Ok(None)
+    }
+
+    fn detected(&mut self, d: &Detection) {
+        let kind = d.kind();
+        debug!(
+            t_s = d.t_s,
+            leg = d.leg,
+            kind = kind_name(kind),
+            r_pos = d.r_pos,
+            r_vel = d.r_vel,
+            "detection"
+        );
+        if matches!(kind, Some(DetectionKind::Stair | DetectionKind::Obstacle)) {
+            info!(
+                t_s = d.t_s,
+                leg = d.leg,
+                r_pos = d.r_pos,
+                r_vel = d.r_vel,
+                "{} detected",
+                kind_name(kind)
+            );
+        }
+        if self.detections.len() < self.detections.capacity() {
+            self.detections.push(*d);
+        } else if self.detections.len() == REPORT_DETECTIONS {
+            warn!("more than {REPORT_DETECTIONS} detections: the report lists the first only");
+        }
+    }
+}
+
+fn kind_name(kind: Option<DetectionKind>) -> &'static str {
+    match kind {
+        Some(DetectionKind::None) => "none",
+        Some(DetectionKind::Stair) => "stair",
+        Some(DetectionKind::Obstacle) => "obstacle",
+        Some(DetectionKind::Touchdown) => "touchdown",
+        None => "unknown",
+    }
+}
+
+fn report_json(lp: &Loop<'_>, observer: &Observer) -> serde_json::Value {
+    let lat = |h: &Histogram| {
+        let s = h.stats();
+        json!({"p50": s.p50, "p99": s.p99, "p999": s.p999, "max": s.max, "count": s.count})
+    };
+    let n = &lp.n;
+    let detections: Vec<_> = lp
+        .detections
+        .iter()
+        .map(|d| {
+            json!({
+                "t_s": d.t_s,
+                "seq": d.seq,
+                "leg": d.leg,
+                "kind": kind_name(d.kind()),
+                "r_pos": d.r_pos,
+                "r_vel": d.r_vel,
+            })
+        })
+        .collect();
+    json!({
+        "cycles": n.cycles,
+        "sample_period_s": SAMPLE_PERIOD_S,
+        "seq_gaps": n.seq_gaps,
+        "commands_matched": n.commands_matched,
+        "commands_newest": n.commands_newest,
+        "commands_none": n.commands_none,
+        "status_none": n.status_none,
+        "status_unpaired": n.status_unpaired,
+        "board_off": n.board_off,
+        "offline_valid_cycles": n.offline_valid,
+        "online_valid_cycles": n.online_valid,
+        "offline_rebuilds": observer.rebuilds(),
+        "detections_total": n.detections_total,
+        "detections_dropped": observer.dropped_detections(),
+        "detections": detections,
+        "compute_us": lat(&lp.compute),
+        "state_to_residuals_us": lat(&lp.state_to_residuals),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn history_keeps_the_newest_and_finds_within_its_length() {
+        let mut h = History::<Command>::new();
+        assert!(h.newest.is_none() && h.find(|_| true).is_none());
+        for k in 0..40u64 {
+            h.push(Command { seq: k, state_seq: 100 + k, ..Command::default() });
+        }
+        assert_eq!(h.newest.map(|c| c.seq), Some(39));
+        assert_eq!(h.find(|c| c.state_seq == 139).map(|c| c.seq), Some(39));
+        assert_eq!(h.find(|c| c.state_seq == 124).map(|c| c.seq), Some(24));
+        // Older than the ring: gone.
+        assert!(h.find(|c| c.state_seq == 123).is_none());
+        assert_eq!(kind_name(Some(DetectionKind::Stair)), "stair");
+        assert_eq!(kind_name(None), "unknown");
+    }
+}
