@@ -65,12 +65,12 @@
 
 use anyhow::{bail, ensure, Context};
 use clap::{Args, Subcommand};
-use proprio_bus::{BehaviorStatus, Command, GaitId, Mode, State, NUM_MOTORS};
+use proprio_bus::{BehaviorStatus, Command, State, NUM_MOTORS};
 use proprio_config::RobotConfig;
 use proprio_gait::{GaitConfig, Leg, Trot};
 use proprio_gateway::Limits;
-use proprio_lockstep::{Controller, Harness};
-use proprio_model::motor::{clamp_pwm, pd, pwm_limit, PdGains};
+use proprio_lockstep::{Controller, Harness, TrotSchedule};
+use proprio_model::motor::{clamp_pwm, pwm_limit};
 use proprio_model::{LegKinematics, LegParams, LegState, Vec2};
 use proprio_observer::config::ModelChoice;
 use proprio_observer::{
@@ -207,77 +207,25 @@ impl Setup {
     }
 }
 
-/// PD on the ground trot's motor-angle targets from board time 0 (paper eq. 5), publishing the
-/// behavior's status for the observer as the behavior would. Kept private to this experiment
-/// until the lockstep crate's scheduled trot replaces it.
+/// The scheduled ground trot (lockstep's [`TrotSchedule`]: PD on the trot's motor-angle
+/// targets, paper eq. 5), keeping the behavior status it computed with each command so that
+/// several observers can be run side by side on the one motion.
 struct TrotPd {
-    trot: Trot,
-    params: LegParams,
-    gains: PdGains,
-    seq: u64,
-    armed_seen: bool,
+    schedule: TrotSchedule,
     status: BehaviorStatus,
 }
 
 impl TrotPd {
     fn new(trot: Trot, params: LegParams) -> Self {
-        let gains = trot.gains();
-        Self { trot, params, gains, seq: 0, armed_seen: false, status: BehaviorStatus::default() }
+        Self { schedule: TrotSchedule::new(trot, params), status: BehaviorStatus::default() }
     }
 }
 
 impl Controller for TrotPd {
     fn step(&mut self, s: &State, now_ns: u64) -> Command {
-        let board = proprio_wire::Status(s.board_status);
-        if board.contains(proprio_wire::Status::ARMED)
-            && !board.contains(proprio_wire::Status::WATCHDOG_TIMEOUT)
-        {
-            self.armed_seen = true;
-        }
-        let t = s.board_time_us as f64 * 1e-6;
-        let period = self.trot.period_s();
-        let td_phase = self.trot.path().touchdown();
-        let mut pwm = [0.0; NUM_MOTORS];
-        let mut st = BehaviorStatus {
-            seq: self.seq,
-            time_ns: now_ns,
-            gait_time_s: t,
-            kp: self.gains.kp,
-            kd: self.gains.kd,
-            supply_v: s.supply_v,
-            mode: Mode::Trot.code(),
-            gait: GaitId::GroundTrot.code(),
-            ..BehaviorStatus::default()
-        };
-        for leg in Leg::ALL {
-            let l = leg.index();
-            // Every point of the path was checked reachable when the trot was built.
-            let target = self.trot.target_theta(&self.params, leg, t).unwrap_or_default();
-            let th = Vec2::new(s.theta[2 * l], s.theta[2 * l + 1]);
-            let dth = Vec2::new(s.dtheta[2 * l], s.dtheta[2 * l + 1]);
-            let u = pd(self.gains, target, th, dth);
-            let phase = self.trot.phase(leg, t);
-            st.phase[l] = phase;
-            st.in_expected_flight[l] = u8::from(self.trot.in_expected_flight(phase));
-            st.expect_touchdown_s[l] = self
-                .trot
-                .expected_touchdown(leg, t)
-                .unwrap_or(t - (phase - td_phase).rem_euclid(1.0) * period);
-            for j in 0..2 {
-                pwm[2 * l + j] = u[j];
-                st.target_theta[2 * l + j] = target[j];
-            }
-        }
-        self.status = st;
-        self.seq += 1;
-        Command {
-            seq: self.seq,
-            pwm,
-            arm: 1,
-            rearm: u8::from(!self.armed_seen),
-            state_seq: s.seq,
-            computed_ns: now_ns,
-        }
+        let (command, status) = self.schedule.step(s, now_ns);
+        self.status = status;
+        command
     }
 }
 
