@@ -218,6 +218,27 @@ impl TrotDriver {
     }
 }
 
+/// The loop of every test run: the observer steps on each sample with the command and status
+/// that `schedule(k, t, legs, voltage)` gives, then `each(k, residuals, status, truth)` runs
+/// (before the truth moves on).
+fn run_schedule(
+    observer: &mut Observer,
+    truth: &mut Truth,
+    samples: u64,
+    force: Force<'_>,
+    schedule: impl Fn(u64, f64, &[LegState; 4], f64) -> ([f64; 8], BehaviorStatus),
+    mut each: impl FnMut(u64, &Residuals, &BehaviorStatus, &Truth),
+) {
+    for k in 0..samples {
+        let t = k as f64 * DT;
+        let state = truth.state(k);
+        let (cmd, status) = schedule(k, t, &truth.legs, truth.voltage);
+        let r = observer.step(&state, &cmd, &status);
+        each(k, r, &status, truth);
+        truth.step(&cmd, force);
+    }
+}
+
 /// Runs `samples` samples of a trot, calling `each(k, residuals, status, truth)` after the
 /// observer's step for sample `k` (before the truth moves on).
 pub fn run_trot(
@@ -226,16 +247,9 @@ pub fn run_trot(
     driver: &TrotDriver,
     samples: u64,
     force: Force<'_>,
-    mut each: impl FnMut(u64, &Residuals, &BehaviorStatus, &Truth),
+    each: impl FnMut(u64, &Residuals, &BehaviorStatus, &Truth),
 ) {
-    for k in 0..samples {
-        let t = k as f64 * DT;
-        let state = truth.state(k);
-        let (cmd, status) = driver.command(k, t, &truth.legs, truth.voltage);
-        let r = observer.step(&state, &cmd, &status);
-        each(k, r, &status, truth);
-        truth.step(&cmd, force);
-    }
+    run_schedule(observer, truth, samples, force, |k, t, l, v| driver.command(k, t, l, v), each);
 }
 
 /// A bound's swing of the rear pair (paper III.B, Fig. 6), as the behavior might run it: the
@@ -346,16 +360,9 @@ pub fn run_swing(
     swing: &BoundSwing,
     samples: u64,
     force: Force<'_>,
-    mut each: impl FnMut(u64, &Residuals, &BehaviorStatus, &Truth),
+    each: impl FnMut(u64, &Residuals, &BehaviorStatus, &Truth),
 ) {
-    for k in 0..samples {
-        let t = k as f64 * DT;
-        let state = truth.state(k);
-        let (cmd, status) = swing.command(k, t, &truth.legs, truth.voltage);
-        let r = observer.step(&state, &cmd, &status);
-        each(k, r, &status, truth);
-        truth.step(&cmd, force);
-    }
+    run_schedule(observer, truth, samples, force, |k, t, l, v| swing.command(k, t, l, v), each);
 }
 
 /// Every detection published during a run, deduplicated by the running total.
