@@ -1,0 +1,1 @@
+//! Recording runs to MCAP. Work in progress.

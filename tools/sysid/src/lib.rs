@@ -1,0 +1,1 @@
+//! System identification (paper II.B). Work in progress.
