@@ -24,7 +24,8 @@
 //! (the board's — or the simulated board's — clock, which in simulation is the simulated
 //! time): a state's own `board_time_us · 1000`; for a command, residuals, behavior status or
 //! link health, the board time of the latest state sample it was computed from; for a
-//! detection `t_s · 10⁹`; for a truth event its `time_s · 10⁹` (the same simulated clock).
+//! detection `t_s · 10⁹`; for a truth event its `time_s · 10⁹` (the same simulated clock);
+//! [`board_time_ns`] and [`seconds_to_ns`] compute them.
 //! The MCAP `publish_time` is the host `CLOCK_MONOTONIC` the payload carries where it has one
 //! (`State::received_ns`, `Command::computed_ns`, `Residuals::time_ns`,
 //! `BehaviorStatus::time_ns`), else the log time.
@@ -122,6 +123,21 @@ impl Channel {
     /// The channel of MCAP topic `topic`, if it is one.
     pub fn from_topic(topic: &str) -> Option<Channel> {
         Channel::ALL.into_iter().find(|c| c.topic() == topic)
+    }
+}
+
+/// The log time of a state sample and of what was computed from it: its board time, ns.
+pub const fn board_time_ns(state: &proprio_bus::State) -> u64 {
+    state.board_time_us.saturating_mul(1000)
+}
+
+/// The log time of a time in seconds on the board's (or simulated) clock, ns: for detections
+/// (`t_s`) and truth events (`time_s`). Negative or non-finite times give 0.
+pub fn seconds_to_ns(t_s: f64) -> u64 {
+    if t_s.is_finite() && t_s > 0.0 {
+        (t_s * 1e9).round() as u64
+    } else {
+        0
     }
 }
 

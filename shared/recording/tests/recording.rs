@@ -246,6 +246,10 @@ fn channels_and_topics() {
         assert_eq!(format!("/{}", c.name()), c.topic());
     }
     assert_eq!(Channel::from_topic("/recorder"), None);
+    assert_eq!(proprio_recording::board_time_ns(&state(3)), 3_007_000);
+    assert_eq!(proprio_recording::seconds_to_ns(1.5), 1_500_000_000);
+    assert_eq!(proprio_recording::seconds_to_ns(-1.0), 0);
+    assert_eq!(proprio_recording::seconds_to_ns(f64::NAN), 0);
 }
 
 #[test]

@@ -9,6 +9,7 @@
 //! - `proprio observer`: the observer service (the same as `proprio-observer`).
 //! - `proprio trot`: a command source trotting in place, publishing the behavior's status.
 //! - `proprio experiment table2`: the paper's Table II and Figs. 3–4 on the simulated robot.
+//! - `proprio plot`: residuals, PD tracking error and toe force per leg from a recording.
 //!
 //! The services run as subcommands of this one binary too, so that `cargo run -p proprio`
 //! alone builds everything a run starts: the supervisor starts `proprio <service>` children
@@ -19,6 +20,7 @@ mod experiment;
 mod hold;
 mod loopback;
 mod model_eval;
+mod plot_cmd;
 mod supervise;
 mod trot;
 
@@ -59,6 +61,8 @@ enum Command {
     Trot(trot::TrotArgs),
     /// The paper's experiments on the simulated robot (Table II, Figs. 3–4).
     Experiment(experiment::ExperimentArgs),
+    /// Plot a recording: residuals, PD tracking error, toe force per leg (PNG and SVG).
+    Plot(plot_cmd::PlotArgs),
 }
 
 #[derive(Subcommand)]
@@ -84,6 +88,7 @@ fn main() -> ExitCode {
         Command::Observer(args) => proprio_observer::app::run(&args),
         Command::Trot(args) => trot::run(&args),
         Command::Experiment(args) => experiment::run(&args),
+        Command::Plot(args) => plot_cmd::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
