@@ -67,6 +67,11 @@ impl Default for RecorderConfig {
 }
 
 impl RecorderConfig {
+    /// A queue of `capacity` records with `overflow`, the default periods.
+    pub fn new(capacity: usize, overflow: Overflow) -> Self {
+        Self { capacity, overflow, ..Self::default() }
+    }
+
     /// The default with `overflow`.
     pub fn with_overflow(overflow: Overflow) -> Self {
         Self { overflow, ..Self::default() }

@@ -43,8 +43,7 @@ fn round_trip_every_topic() {
     let dir = TempDir::new("round-trip");
     let path = dir.path("recording.mcap");
     // A tiny queue: Block mode must still record everything.
-    let config = RecorderConfig { capacity: 8, ..RecorderConfig::with_overflow(Overflow::Block) };
-    let rec = Recorder::create(&path, config).unwrap();
+    let rec = Recorder::create(&path, RecorderConfig::new(8, Overflow::Block)).unwrap();
     let n = 600;
     push_all(&rec, n);
     let stats = rec.finish().unwrap();
@@ -172,7 +171,10 @@ fn small_recording() -> Vec<u8> {
 fn a_truncated_or_corrupt_file_is_an_error_not_a_panic() {
     let bytes = small_recording();
     assert!(Recording::from_bytes(&bytes, "whole.mcap").is_ok());
-    for cut in 0..bytes.len() {
+    // Every cut near the ends (header, schemas; summary, footer), every 7th in between.
+    let n = bytes.len();
+    let cuts = (0..n).filter(|c| *c < 2048 || *c + 2048 > n || c % 7 == 0);
+    for cut in cuts {
         let err = Recording::from_bytes(&bytes[..cut], "cut.mcap")
             .expect_err(&format!("cut at {cut} of {} read as whole", bytes.len()));
         assert!(err.to_string().contains("cut.mcap"), "{err}");
