@@ -20,6 +20,8 @@ pub mod trot;
 
 pub use config::{GaitConfig, PdConfig, StairDetectionConfig, TreadTrotConfig, TrotConfig};
 pub use leg::Leg;
+pub mod ramp;
+pub use ramp::{RampError, SpeedRamp};
 pub use triangle::{wrap_phase, PhaseWindow, TrianglePath};
 pub use trot::{Gaits, StairDetection, Trot, TrotKind};
 
