@@ -31,6 +31,7 @@ pub struct Scenario {
     pub power: PowerSpec,
     pub link: LinkSpec,
     pub run: RunSpec,
+    pub task: TaskSpec,
 }
 
 impl Scenario {
@@ -327,6 +328,48 @@ impl Default for RunSpec {
     }
 }
 
+/// What the robot is asked to do in a `[task]` section.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum TaskKind {
+    /// Walk to the stairs and climb them (the behavior's job); the default.
+    #[default]
+    Climb,
+    /// Trace the ground trot's triangle in free air while the speed ramps (paper II.B: the
+    /// identification data), see `proprio_gait::SpeedRamp`.
+    FreeSwingRamp,
+}
+
+/// `[task]`: what the command source does in this scenario.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TaskSpec {
+    /// `"climb"` (default) or `"free_swing_ramp"`.
+    pub kind: TaskKind,
+    /// Ramp start speed, strides/s; default 1.0 (free_swing_ramp only).
+    pub from_strides_per_s: f64,
+    /// Ramp end speed, strides/s; default 2.5 (free_swing_ramp only).
+    pub to_strides_per_s: f64,
+    /// Ramp duration, s; default the run's `duration_s` (free_swing_ramp only).
+    pub ramp_s: Option<f64>,
+}
+
+/// Fastest ramp speed a scenario may ask for, strides/s.
+pub const MAX_STRIDES_PER_S: f64 = 20.0;
+
+impl Default for TaskSpec {
+    fn default() -> Self {
+        Self { kind: TaskKind::Climb, from_strides_per_s: 1.0, to_strides_per_s: 2.5, ramp_s: None }
+    }
+}
+
+impl TaskSpec {
+    /// The ramp duration, s: `ramp_s`, else the whole run of `run`.
+    pub fn ramp_s(&self, run: &RunSpec) -> f64 {
+        self.ramp_s.unwrap_or(run.duration_s)
+    }
+}
+
 impl Validate for Scenario {
     fn validate(&self, c: &mut Check) {
         let w = &self.world;
@@ -423,5 +466,61 @@ impl Validate for Scenario {
         {
             c.fail("run.duration_s", self.run.duration_s, "> 0 and <= 86400 s");
         }
+
+        let t = &self.task;
+        for (key, v) in [
+            ("task.from_strides_per_s", t.from_strides_per_s),
+            ("task.to_strides_per_s", t.to_strides_per_s),
+        ] {
+            if !(v.is_finite() && v > 0.0 && v <= MAX_STRIDES_PER_S) {
+                c.fail(key, v, format!("> 0 and <= {MAX_STRIDES_PER_S}"));
+            }
+        }
+        if let Some(r) = t.ramp_s {
+            c.within("task.ramp_s", r, 0.0, 86_400.0);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn parse(text: &str) -> Result<Scenario, ConfigError> {
+        Scenario::parse(Path::new("t.toml"), text)
+    }
+
+    #[test]
+    fn task_defaults_to_climb() {
+        let s = parse("").unwrap();
+        assert_eq!(s.task.kind, TaskKind::Climb);
+        assert_eq!(s.task.from_strides_per_s, 1.0);
+        assert_eq!(s.task.to_strides_per_s, 2.5);
+        assert_eq!(s.task.ramp_s(&s.run), s.run.duration_s);
+    }
+
+    #[test]
+    fn task_free_swing_ramp_parses() {
+        let s = parse(
+            "[task]\nkind = \"free_swing_ramp\"\nfrom_strides_per_s = 1.5\n\
+             to_strides_per_s = 3.0\nramp_s = 4.0\n[run]\nduration_s = 8.0\n",
+        )
+        .unwrap();
+        assert_eq!(s.task.kind, TaskKind::FreeSwingRamp);
+        assert_eq!(s.task.from_strides_per_s, 1.5);
+        assert_eq!(s.task.to_strides_per_s, 3.0);
+        assert_eq!(s.task.ramp_s(&s.run), 4.0);
+    }
+
+    #[test]
+    fn task_errors_name_the_key() {
+        let e = parse("[task]\nspeed = 2.0\n").unwrap_err().to_string();
+        assert!(e.contains("speed"), "{e}");
+        let e = parse("[task]\nkind = \"dance\"\n").unwrap_err().to_string();
+        assert!(e.contains("dance"), "{e}");
+        let e = parse("[task]\nto_strides_per_s = 0.0\n").unwrap_err().to_string();
+        assert!(e.contains("task.to_strides_per_s") && e.contains("> 0 and <= 20"), "{e}");
+        let e = parse("[task]\nramp_s = -1.0\n").unwrap_err().to_string();
+        assert!(e.contains("task.ramp_s") && e.contains("0 to 86400"), "{e}");
     }
 }
