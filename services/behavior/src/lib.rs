@@ -4,6 +4,8 @@
 //! the newest residuals and returns the command, the status published for the observer and
 //! any mode change; no I/O, no clock, no allocation after [`Behavior::new`].
 
+pub mod app;
+
 use proprio_bus::{BehaviorStatus, Command, Mode, Residuals, State};
 use proprio_config::RobotConfig;
 use proprio_gait::{GaitConfig, GaitError};

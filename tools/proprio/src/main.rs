@@ -8,6 +8,9 @@
 //! - `proprio loopback`: the link self-test — board, gateway and holder as processes.
 //! - `proprio observer`: the observer service (the same as `proprio-observer`).
 //! - `proprio trot`: a command source trotting in place, publishing the behavior's status.
+//! - `proprio behavior`: the behavior service (the same as `proprio-behavior`).
+//! - `proprio sim`: a scenario end to end — board, gateway, observer, behavior — with its
+//!   summary and recording (`--in-process`: the same in lockstep).
 //! - `proprio experiment table2`: the paper's Table II and Figs. 3–4 on the simulated robot.
 //! - `proprio plot`: residuals, PD tracking error and toe force per leg from a recording.
 //!
@@ -20,6 +23,8 @@ mod experiment;
 mod hold;
 mod loopback;
 mod model_eval;
+mod sim;
+mod summary;
 mod plot_cmd;
 mod supervise;
 mod trot;
@@ -59,6 +64,10 @@ enum Command {
     Observer(proprio_observer::app::ObserverArgs),
     /// Trot in place with PD and publish the behavior's status (a command source for tests).
     Trot(trot::TrotArgs),
+    /// Run the behavior service: the gait state machine and PD at 1 kHz.
+    Behavior(proprio_behavior::app::BehaviorArgs),
+    /// Run a scenario end to end (board, gateway, observer, behavior) and summarise it.
+    Sim(sim::SimArgs),
     /// The paper's experiments on the simulated robot (Table II, Figs. 3–4).
     Experiment(experiment::ExperimentArgs),
     /// Plot a recording: residuals, PD tracking error, toe force per leg (PNG and SVG).
@@ -87,6 +96,8 @@ fn main() -> ExitCode {
         Command::Loopback(args) => loopback::run(&args),
         Command::Observer(args) => proprio_observer::app::run(&args),
         Command::Trot(args) => trot::run(&args),
+        Command::Behavior(args) => proprio_behavior::app::run(&args),
+        Command::Sim(args) => sim::run(&args),
         Command::Experiment(args) => experiment::run(&args),
         Command::Plot(args) => plot_cmd::run(&args),
     };

@@ -1,0 +1,255 @@
+//! `proprio sim` end to end: a short multi-process run (board on a pseudo-terminal, gateway,
+//! observer and behavior as processes), the same in lockstep, and a failing child.
+
+mod common;
+
+use common::{config, proprio, realtime_slot, unique_prefix, TempDir};
+use proprio_bus::iceoryx2::prelude::*;
+use proprio_bus::{service_name, Topic};
+use serde_json::Value;
+use std::path::Path;
+use std::process::Output;
+
+/// `proprio sim` with every config given explicitly (tests do not run in the repository root).
+fn sim(out: &Path, extra: &[&str]) -> Output {
+    proprio()
+        .arg("sim")
+        .arg("--robot")
+        .arg(config("robot.toml"))
+        .arg("--gait")
+        .arg(config("gait.toml"))
+        .arg("--gateway-config")
+        .arg(config("gateway.toml"))
+        .arg("--out")
+        .arg(out)
+        .args(extra)
+        .output()
+        .unwrap()
+}
+
+fn flat() -> String {
+    config("scenarios/flat.toml").display().to_string()
+}
+
+fn observer_config() -> String {
+    config("observer.toml").display().to_string()
+}
+
+fn summary(dir: &TempDir) -> Value {
+    let text = std::fs::read_to_string(dir.path("summary.json")).expect("no summary.json");
+    serde_json::from_str(&text).expect("summary.json is not JSON")
+}
+
+/// Every field of the summary is there, with the type it is documented to have.
+fn check_shape(s: &Value) {
+    for key in ["scenario", "runner", "ended_by"] {
+        assert!(s[key].is_string(), "{key}: {s}");
+    }
+    assert!(s["seed"].is_u64() && s["sim_time_s"].is_f64(), "{s}");
+    let o = &s["outcome"];
+    for key in ["stairs_climbed", "stair_count"] {
+        assert!(o[key].is_u64(), "outcome.{key}: {o}");
+    }
+    assert!(o["reached_top"].is_boolean() && o["fell"].is_boolean(), "{o}");
+    assert!(o["fell_reason"].is_null() || o["fell_reason"].is_string(), "{o}");
+    assert!(o["final_mode"].is_string(), "{o}");
+    for d in s["detections"].as_array().expect("detections") {
+        assert!(d["t"].is_f64() && d["leg"].as_u64().unwrap() < 4, "{d}");
+        let kind = d["kind"].as_str().unwrap();
+        assert!(["stair", "obstacle", "touchdown"].contains(&kind), "{d}");
+        assert!(d.get("r_pos").is_some() && d.get("r_vel").is_some(), "{d}");
+    }
+    for t in s["truth"].as_array().expect("truth") {
+        assert!(t["t"].is_f64() && t["leg"].as_u64().unwrap() < 4 && t["kind"].is_string(), "{t}");
+    }
+    let changes = s["mode_changes"].as_array().expect("mode_changes");
+    for c in changes {
+        for key in ["from", "to", "reason"] {
+            assert!(c[key].is_string(), "{c}");
+        }
+        assert!(c["t"].is_f64() && (c["leg"].is_null() || c["leg"].as_u64().unwrap() < 4), "{c}");
+    }
+    // Every run starts standing and then trots.
+    assert_eq!(
+        changes.first().map(|c| (&c["from"], &c["to"])),
+        Some((&"stand".into(), &"trot".into())),
+        "{changes:?}"
+    );
+    let l = &s["loop"];
+    assert!(l["cycles"].is_u64() && l["missed_deadlines"].is_u64(), "{l}");
+    let f = &l["frame_in_to_out_us"];
+    for key in ["p50", "p99", "p999", "max"] {
+        assert!(f[key].as_f64().unwrap() > 0.0, "{f}");
+    }
+    assert!(
+        f["p50"].as_f64() <= f["p99"].as_f64() && f["p99"].as_f64() <= f["max"].as_f64(),
+        "{f}"
+    );
+    let g = &s["link"]["gateway"];
+    for key in
+        ["frames_ok", "crc_errors", "malformed", "commands_sent", "commands_zeroed_by_timeout"]
+    {
+        assert!(g[key].is_u64(), "link.gateway.{key}: {g}");
+    }
+    assert!(s["link"]["board"]["ticks"].is_u64(), "{}", s["link"]);
+}
+
+fn service_exists(prefix: &str, topic: Topic) -> bool {
+    let name = ServiceName::new(&service_name(prefix, topic).unwrap()).unwrap();
+    ipc::Service::does_exist(&name, &Config::default(), MessagingPattern::PublishSubscribe).unwrap()
+}
+
+/// Processes whose command line mentions `needle` (children left behind).
+fn processes_mentioning(needle: &str) -> Vec<String> {
+    let mut found = Vec::new();
+    for entry in std::fs::read_dir("/proc").unwrap().flatten() {
+        let Ok(cmdline) = std::fs::read(entry.path().join("cmdline")) else { continue };
+        let cmdline = String::from_utf8_lossy(&cmdline).replace('\0', " ");
+        if cmdline.contains(needle) {
+            found.push(format!("{}: {cmdline}", entry.file_name().to_string_lossy()));
+        }
+    }
+    found
+}
+
+#[test]
+fn multi_process_run_on_flat_ground_writes_its_summary() {
+    let _slot = realtime_slot();
+    let dir = TempDir::new("sim-mp");
+    let prefix = unique_prefix("sim-mp");
+    let out = sim(
+        &dir.0,
+        &[
+            "--scenario",
+            &flat(),
+            "--seconds",
+            "3",
+            "--prefix",
+            &prefix,
+            "--observer-config",
+            &observer_config(),
+        ],
+    );
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    // The children's tracing is streamed, each line named.
+    for name in ["[board]", "[gateway]", "[observer]", "[behavior]"] {
+        assert!(stderr.contains(name), "no {name} lines in:\n{stderr}");
+    }
+    assert!(stderr.contains("mode change"), "{stderr}");
+    let s = summary(&dir);
+    check_shape(&s);
+    assert_eq!(s["runner"], "multi-process");
+    assert_eq!(s["ended_by"], "duration", "{s}");
+    assert_eq!(s["seed"], 3, "flat.toml's seed");
+    let t = s["sim_time_s"].as_f64().unwrap();
+    assert!((t - 3.0).abs() < 0.01, "sim_time_s {t}");
+    assert_eq!(s["link"]["board"]["ticks"], 3000);
+    // 1 kHz once the behavior is up (it starts while the board already ticks).
+    let cycles = s["loop"]["cycles"].as_u64().unwrap();
+    assert!((1500..=3000).contains(&cycles), "cycles {cycles}");
+    assert!(s["link"]["gateway"]["frames_ok"].as_u64().unwrap() >= cycles, "{s}");
+    assert_eq!(s["outcome"]["fell"], false, "{s}");
+    assert_eq!(s["outcome"]["stairs_climbed"], 0);
+    assert_eq!(s["outcome"]["reached_top"], false, "no stairs on flat ground");
+    // The services' own reports and the recording are left beside the summary.
+    for f in ["board.json", "gateway.json", "observer.json", "behavior.json", "truth.jsonl"] {
+        assert!(dir.path(f).exists(), "{f}");
+    }
+    assert!(std::fs::metadata(dir.path("recording.mcap")).unwrap().len() > 1000);
+    // The human summary.
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(stdout.contains("stairs climbed 0/0") && stdout.contains("did not fall"), "{stdout}");
+    // Every process has left the bus.
+    for topic in [Topic::State, Topic::Command, Topic::Residuals, Topic::Behavior] {
+        assert!(!service_exists(&prefix, topic), "{topic:?} of {prefix} is still there");
+    }
+    assert!(processes_mentioning(&prefix).is_empty(), "{:?}", processes_mentioning(&prefix));
+}
+
+#[test]
+fn in_process_run_is_deterministic_and_writes_its_summary() {
+    // Not real time, but busy: it would starve a real-time test of the CPU.
+    let _slot = realtime_slot();
+    let run = |name: &str| {
+        let dir = TempDir::new(name);
+        let out = sim(
+            &dir.0,
+            &[
+                "--in-process",
+                "--scenario",
+                &flat(),
+                "--seconds",
+                "3",
+                "--seed",
+                "11",
+                "--observer-config",
+                &observer_config(),
+            ],
+        );
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        assert!(std::fs::metadata(dir.path("recording.mcap")).unwrap().len() > 1000);
+        (summary(&dir), String::from_utf8_lossy(&out.stderr).into_owned())
+    };
+    let (a, stderr) = run("sim-ip-a");
+    check_shape(&a);
+    assert_eq!(a["runner"], "in-process");
+    assert_eq!(a["seed"], 11);
+    assert_eq!(a["ended_by"], "duration");
+    assert!((a["sim_time_s"].as_f64().unwrap() - 3.0).abs() < 1e-9, "{}", a["sim_time_s"]);
+    // One cycle per millisecond (the first state frame follows the board's hello).
+    let cycles = a["loop"]["cycles"].as_u64().unwrap();
+    assert!((2990..=3000).contains(&cycles), "cycles {cycles}");
+    assert_eq!(a["loop"]["frame_in_to_out_us"]["count"].as_u64(), Some(cycles));
+    assert!(a["loop"]["missed_deadlines"].as_u64().unwrap() <= cycles);
+    assert_eq!(a["outcome"]["fell"], false, "{a}");
+    assert_eq!(a["link"]["board"]["ticks"], 3000);
+    assert!(stderr.contains("mode change"), "{stderr}");
+    // The same scenario and seed: the same run (timing aside).
+    let (b, _) = run("sim-ip-b");
+    for key in ["sim_time_s", "outcome", "detections", "truth", "mode_changes"] {
+        assert_eq!(a[key], b[key], "{key} differs between two runs of one seed");
+    }
+    assert_eq!(a["link"]["board"], b["link"]["board"]);
+}
+
+#[test]
+fn a_failing_child_is_named_and_nothing_is_left_behind() {
+    let _slot = realtime_slot();
+    let dir = TempDir::new("sim-fail");
+    let prefix = unique_prefix("sim-fail");
+    let bad = dir.path("observer.toml");
+    std::fs::write(&bad, "[online]\nno_such_key = 1\n").unwrap();
+    let out = sim(
+        &dir.0,
+        &[
+            "--scenario",
+            &flat(),
+            "--seconds",
+            "20",
+            "--prefix",
+            &prefix,
+            "--observer-config",
+            &bad.display().to_string(),
+        ],
+    );
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "{stderr}");
+    let last = stderr.lines().rfind(|l| l.starts_with("proprio: ")).unwrap_or("");
+    assert!(last.contains("the observer exited unexpectedly"), "last line {last:?} of:\n{stderr}");
+    // The observer said why (its error names the key), streamed under its name.
+    assert!(
+        stderr.lines().any(|l| l.starts_with("[observer]") && l.contains("no_such_key")),
+        "{stderr}"
+    );
+    assert!(!dir.path("summary.json").exists());
+    assert!(processes_mentioning(&prefix).is_empty(), "{:?}", processes_mentioning(&prefix));
+    assert!(processes_mentioning(&dir.0.display().to_string()).is_empty());
+    assert!(!service_exists(&prefix, Topic::State));
+
+    // A scenario that is not there: refused before anything starts, naming the file.
+    let out = sim(&dir.0, &["--scenario", "/nonexistent/stairs.toml"]);
+    assert!(!out.status.success());
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains("/nonexistent/stairs.toml"), "{stderr}");
+}

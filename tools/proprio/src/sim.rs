@@ -1,0 +1,934 @@
+//! `proprio sim`: the runtime's main job on the simulated robot — a scenario run end to end,
+//! traced as it happens, summarised in `DIR/summary.json` and recorded in
+//! `DIR/recording.mcap`.
+//!
+//! # Multi-process (the default)
+//! Lifecycle, and which thread runs each step:
+//! 1. **start-up** (main thread): load the scenario (its seed, duration and stair count),
+//!    make `DIR`, choose a unique iceoryx2 prefix (or `--prefix`), install the SIGINT/SIGTERM
+//!    flag;
+//! 2. **children** (main thread starts them; one pump thread per output pipe): from this same
+//!    executable, in order, each only once the previous one is up — `proprio observer` and
+//!    `proprio behavior` (up when they trace `… ready`: they only wait for states then), then
+//!    `proprio fakeboard --scenario F --seed N --seconds D --truth-log DIR/truth.jsonl` on a
+//!    pseudo-terminal (its first stdout line `PTY <path>` says where) and
+//!    `proprio gateway --port <path>`, all under the prefix and each with
+//!    `--report DIR/<name>.json`. (The board's clock runs from its start with the motors
+//!    unpowered until the gateway links up; starting it last keeps that short.) Every line a child writes is streamed to the terminal
+//!    prefixed with its name (the board's JSON report dump is left out: it is in `board.json`).
+//!    Children get `PR_SET_PDEATHSIG` SIGTERM, so they do not outlive a killed supervisor;
+//! 3. **recorder** (its own thread, `proprio-sim-recorder`, with its own bus node, since
+//!    iceoryx2 ports are not `Send`): subscribes to `state`, `command`, `residuals`,
+//!    `behavior` and `link` and pushes every sample into a [`Recorder`] in
+//!    [`Overflow::Drop`] mode (never slowing the services), each detection when the
+//!    residuals' count grows; it raises the *done* flag when the behavior reports
+//!    [`Mode::Done`]. After the children stopped it adds the truth log and finishes the file;
+//! 4. **supervision** (main thread, every 20 ms): reap the children. The run ends when the
+//!    board exits 0 (its `--seconds` of board time — the scenario's `[run] duration_s` or
+//!    `--seconds` — passed), when the behavior reports done, when the board traces a fall
+//!    (its `truth … event=Fell` line), or on Ctrl-C. Any other exit of a child is a failure;
+//! 5. **stop** (main thread): SIGINT to board, gateway, behavior and observer in that order,
+//!    SIGKILL after a grace period; a child that then exits non-zero is a failure. On any
+//!    failure every child is stopped the same way and `proprio sim` exits non-zero naming the
+//!    failing process;
+//! 6. **summary** (main thread): from the reports and the truth log, [`Summary`] into
+//!    `DIR/summary.json` and a short human summary on stdout.
+//!
+//! # In-process (`--in-process`)
+//! The same services' step functions in one thread on the simulated clock (the lockstep
+//! [`Harness`] running a [`Runtime`]: board, gateway core, behavior and observer), no
+//! sleeping, deterministic for a scenario and seed. Each millisecond the loop steps the harness,
+//! traces new mode changes and detections at info level with their simulated time, pushes
+//! state, command, residuals, status, detections and truth into the recorder
+//! ([`Overflow::Block`]: nothing is lost), and stops on the same conditions. The compute time
+//! of behavior + observer is measured around the controller's step, inside the harness loop.
+
+use crate::summary::{
+    fall_reason, human, truth_record, DetectionRecord, GatewayCounters, Latency, LinkSummary,
+    LoopStats, ModeChangeRecord, Outcome, Summary,
+};
+use anyhow::{anyhow, bail, Context};
+use clap::Args;
+use proprio_behavior::app::{mode_name, task_of, trace_change};
+use proprio_bus::{
+    qos, BehaviorStatus, Bus, Command, LinkHealth, Mode, Residuals, State, Topic, Wake,
+};
+use proprio_config::RobotConfig;
+use proprio_gait::GaitConfig;
+use proprio_gateway::config::GatewayConfig;
+use proprio_gateway::latency::Histogram;
+use proprio_gateway::Limits;
+use proprio_lockstep::{Controller, Harness, Runtime};
+use proprio_observer::ObserverConfig;
+use proprio_recording::{Overflow, Recorder, RecorderConfig, RecorderStats};
+use proprio_sim::Scenario;
+use serde_json::Value;
+use std::ffi::OsString;
+use std::io::{BufRead, BufReader, Read, Write};
+use std::os::unix::process::CommandExt;
+use std::path::{Path, PathBuf};
+use std::process::{Child, ExitStatus, Stdio};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{mpsc, Arc};
+use std::time::{Duration, Instant};
+use tracing::{info, warn};
+
+/// Compute per cycle beyond which an in-process cycle counts as a missed deadline.
+const DEADLINE_NS: u64 = 1_000_000;
+/// How long a child has to exit after SIGINT before it is killed.
+const GRACE: Duration = Duration::from_secs(5);
+
+/// `proprio sim` arguments.
+#[derive(Args, Debug, Clone)]
+pub struct SimArgs {
+    /// The scenario to run.
+    #[arg(long, default_value = "config/scenarios/stairs.toml")]
+    pub scenario: PathBuf,
+    /// Where to write summary.json, recording.mcap and the services' reports (default
+    /// runs/<UTC timestamp>).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Run everything in one thread on the simulated clock (deterministic, faster than real
+    /// time) instead of as processes.
+    #[arg(long)]
+    pub in_process: bool,
+    /// Seed of the world's noise and faults (default: the scenario's [run] seed).
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Simulated seconds to run (default: the scenario's [run] duration_s).
+    #[arg(long)]
+    pub seconds: Option<f64>,
+    /// iceoryx2 service prefix of the processes (default: a unique one).
+    #[arg(long)]
+    pub prefix: Option<String>,
+    /// Robot description.
+    #[arg(long, default_value = "config/robot.toml")]
+    pub robot: PathBuf,
+    /// Gaits and the climb's numbers.
+    #[arg(long, default_value = "config/gait.toml")]
+    pub gait: PathBuf,
+    /// Observer settings.
+    #[arg(long, default_value = "config/observer.toml")]
+    pub observer_config: PathBuf,
+    /// Gateway settings.
+    #[arg(long, default_value = "config/gateway.toml")]
+    pub gateway_config: PathBuf,
+}
+
+/// What a run is, once its arguments are resolved.
+struct Plan {
+    scenario: Scenario,
+    seed: u64,
+    duration_s: f64,
+    out: PathBuf,
+}
+
+pub fn run(args: &SimArgs) -> anyhow::Result<()> {
+    if let Some(s) = args.seconds {
+        if !(s > 0.0 && s.is_finite() && s <= 86_400.0) {
+            bail!("--seconds {s} is out of range (allowed: > 0 and <= 86400)");
+        }
+    }
+    let scenario = Scenario::load(&args.scenario)?;
+    let seed = args.seed.unwrap_or(scenario.run.seed);
+    let duration_s = args.seconds.unwrap_or(scenario.run.duration_s);
+    let out = match &args.out {
+        Some(dir) => dir.clone(),
+        None => PathBuf::from("runs").join(utc_stamp(std::time::SystemTime::now())),
+    };
+    std::fs::create_dir_all(&out)
+        .with_context(|| format!("cannot create the output directory {}", out.display()))?;
+    let plan = Plan { scenario, seed, duration_s, out };
+    let stop = Arc::new(AtomicBool::new(false));
+    for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+        signal_hook::flag::register(sig, Arc::clone(&stop))
+            .context("cannot install signal handler")?;
+    }
+    info!(
+        scenario = %args.scenario.display(),
+        seed,
+        duration_s,
+        out = %plan.out.display(),
+        runner = if args.in_process { "in-process" } else { "multi-process" },
+        "sim starting"
+    );
+    let summary = if args.in_process {
+        run_in_process(args, &plan, &stop)?
+    } else {
+        run_processes(args, &plan, &stop)?
+    };
+    let path = plan.out.join("summary.json");
+    std::fs::write(&path, serde_json::to_string_pretty(&summary)? + "\n")
+        .with_context(|| format!("cannot write {}", path.display()))?;
+    println!("{}", human(&summary));
+    println!("  summary: {}", path.display());
+    if summary.ended_by == "interrupted" {
+        bail!("interrupted");
+    }
+    Ok(())
+}
+
+/// `YYYY-MM-DDTHH-MM-SSZ` (no colons, so that it is a portable directory name).
+fn utc_stamp(t: std::time::SystemTime) -> String {
+    let secs = t.duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_secs());
+    let (days, rem) = (secs / 86_400, secs % 86_400);
+    // Civil date from days since 1970-01-01 (H. Hinnant's algorithm).
+    let z = days as i64 + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z.rem_euclid(146_097);
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let d = doy - (153 * mp + 2) / 5 + 1;
+    let m = if mp < 10 { mp + 3 } else { mp - 9 };
+    let y = yoe + era * 400 + i64::from(m <= 2);
+    format!("{y:04}-{m:02}-{d:02}T{:02}-{:02}-{:02}Z", rem / 3600, rem % 3600 / 60, rem % 60)
+}
+
+fn stair_count(s: &Scenario) -> u32 {
+    s.world.stairs.as_ref().map_or(0, |st| st.count)
+}
+
+fn outcome(s: &Scenario, climbed: u32, fell: Option<String>, mode: Mode) -> Outcome {
+    let count = stair_count(s);
+    Outcome {
+        stairs_climbed: climbed,
+        stair_count: count,
+        reached_top: count > 0 && climbed >= count,
+        fell: fell.is_some(),
+        fell_reason: fell,
+        final_mode: mode_name(mode).into(),
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// In-process
+
+/// The runtime with its compute time measured around each step.
+struct Timed {
+    inner: Runtime,
+    compute: Histogram,
+    cycles: u64,
+    missed: u64,
+}
+
+impl Controller for Timed {
+    fn step(&mut self, state: &State, now_ns: u64) -> Command {
+        let t0 = Instant::now();
+        let c = self.inner.step(state, now_ns);
+        let ns = u64::try_from(t0.elapsed().as_nanos()).unwrap_or(u64::MAX);
+        self.compute.record_ns(ns);
+        self.cycles += 1;
+        self.missed += u64::from(ns > DEADLINE_NS);
+        c
+    }
+}
+
+fn run_in_process(args: &SimArgs, plan: &Plan, stop: &AtomicBool) -> anyhow::Result<Summary> {
+    let robot: RobotConfig = proprio_config::load(&args.robot)?;
+    let gait: GaitConfig = proprio_config::load(&args.gait)?;
+    let observer: ObserverConfig = proprio_config::load(&args.observer_config)?;
+    let gw: GatewayConfig = proprio_config::load(&args.gateway_config)?;
+    let limits = Limits {
+        command_timeout_ns: (gw.safety.command_timeout_ms * 1e6) as u64,
+        max_pwm: gw.safety.max_pwm,
+        i_max: robot.motor.i_max,
+        r: robot.motor.r,
+    };
+    let runtime = Runtime::new(&robot, &observer, &gait, task_of(&plan.scenario))
+        .context("cannot build the runtime")?;
+    let timed = Timed { inner: runtime, compute: Histogram::new(), cycles: 0, missed: 0 };
+    let mut h = Harness::new(&robot, &plan.scenario, Some(plan.seed), limits, timed)
+        .context("cannot build the lockstep harness")?;
+    let rec = Recorder::create(
+        plan.out.join("recording.mcap"),
+        RecorderConfig::with_overflow(Overflow::Block),
+    )?;
+
+    let ticks = (plan.duration_s * 1000.0).round() as u64;
+    let (mut seen_detections, mut seen_changes) = (0, 0);
+    let mut ended_by = "duration";
+    let mut last_board_ns = 0;
+    for _ in 0..ticks {
+        if stop.load(Ordering::Relaxed) {
+            ended_by = "interrupted";
+            break;
+        }
+        let step = h.step();
+        let (state, command) = (step.state, step.command);
+        for e in step.truth.events.as_slice() {
+            rec.truth((e.time_s * 1e9) as u64, e);
+            info!(t = e.time_s, event = ?e.event, "truth");
+        }
+        if let Some(s) = &state {
+            last_board_ns = s.board_time_us * 1000;
+            rec.state(last_board_ns, s);
+        }
+        if let Some(c) = &command {
+            let rt = &h.controller().inner;
+            rec.command(last_board_ns, c);
+            rec.behavior(last_board_ns, rt.status());
+            rec.residuals(last_board_ns, rt.residuals());
+        }
+        if h.now_ns() % 100_000_000 == 0 {
+            rec.link(h.now_ns(), &h.link().health(true));
+        }
+        let rt = &h.controller().inner;
+        for d in &rt.detections()[seen_detections..] {
+            rec.detection((d.t_s * 1e9) as u64, d);
+            let r = DetectionRecord::from_detection(d);
+            if r.kind == "touchdown" {
+                tracing::debug!(t_s = r.t, leg = r.leg, "touchdown detected");
+            } else {
+                info!(
+                    t_s = r.t,
+                    leg = r.leg,
+                    r_pos = r.r_pos,
+                    r_vel = r.r_vel,
+                    "{} detected",
+                    r.kind
+                );
+            }
+        }
+        seen_detections = rt.detections().len();
+        for c in &rt.changes()[seen_changes..] {
+            trace_change(c);
+        }
+        seen_changes = rt.changes().len();
+        if h.world().fell().is_some() {
+            ended_by = "fell";
+            break;
+        }
+        if rt.behavior().mode() == Mode::Done {
+            ended_by = "done";
+            break;
+        }
+    }
+    let stats = rec.finish()?;
+    log_recording(&plan.out.join("recording.mcap"), &stats);
+
+    let world = h.world();
+    let fell = world.fell().map(|f| fall_reason(&serde_json::to_value(f).unwrap_or(Value::Null)));
+    let truth = world
+        .events()
+        .iter()
+        .filter_map(|e| serde_json::to_value(e).ok())
+        .filter_map(|v| truth_record(&v))
+        .collect();
+    let t = h.controller();
+    let rt = &t.inner;
+    let board = serde_json::to_value(h.board().counters())?;
+    Ok(Summary {
+        scenario: args.scenario.display().to_string(),
+        runner: "in-process".into(),
+        seed: plan.seed,
+        sim_time_s: world.time_s(),
+        ended_by: ended_by.into(),
+        outcome: outcome(&plan.scenario, world.stairs_climbed(), fell, rt.behavior().mode()),
+        detections: rt.detections().iter().map(DetectionRecord::from_detection).collect(),
+        truth,
+        mode_changes: rt
+            .changes()
+            .iter()
+            .map(|c| ModeChangeRecord {
+                t: c.t_s,
+                from: mode_name(c.from).into(),
+                to: mode_name(c.to).into(),
+                reason: c.reason.into(),
+                leg: c.leg.map(|l| l as u8),
+            })
+            .collect(),
+        loop_stats: LoopStats {
+            cycles: t.cycles,
+            missed_deadlines: t.missed,
+            frame_in_to_out_us: t.compute.stats().into(),
+        },
+        link: LinkSummary { gateway: GatewayCounters::from_health(&h.link().health(true)), board },
+    })
+}
+
+fn log_recording(path: &Path, stats: &RecorderStats) {
+    let dropped = stats.dropped.total();
+    if dropped > 0 {
+        warn!(path = %path.display(), written = stats.written.total(), dropped, "recording incomplete");
+    } else {
+        info!(path = %path.display(), written = stats.written.total(), "recording written");
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Multi-process
+
+/// A child process of the run, stopped (SIGINT, then SIGKILL) when dropped.
+struct Kid {
+    name: &'static str,
+    child: Child,
+}
+
+impl Kid {
+    /// Starts `proprio <args…>`; streams its stdout and stderr to ours, each line prefixed with
+    /// `name`. Its lines also go to `lines` (stdout and stderr alike); a stderr line tracing a
+    /// fall sets `fell`.
+    fn start(
+        name: &'static str,
+        args: &[OsString],
+        lines: Option<mpsc::Sender<String>>,
+        fell: Option<Arc<AtomicBool>>,
+    ) -> anyhow::Result<Self> {
+        let exe = std::env::current_exe().context("cannot find the proprio executable")?;
+        let mut cmd = std::process::Command::new(exe);
+        cmd.args(args).stdin(Stdio::null()).stdout(Stdio::piped()).stderr(Stdio::piped());
+        // SAFETY: prctl(2) is async-signal-safe; the closure allocates nothing and touches no
+        // state of the parent. A child is sent SIGTERM when the supervisor's thread dies.
+        unsafe {
+            cmd.pre_exec(|| {
+                libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM);
+                Ok(())
+            });
+        }
+        let mut child = cmd.spawn().with_context(|| format!("cannot start the {name}"))?;
+        let out = child.stdout.take().context("child stdout")?;
+        let err = child.stderr.take().context("child stderr")?;
+        pump(name, out, lines.clone(), None, false);
+        pump(name, err, lines, fell, name == "board");
+        info!(name, pid = child.id(), "started");
+        Ok(Self { name, child })
+    }
+
+    fn exited(&mut self) -> anyhow::Result<Option<ExitStatus>> {
+        self.child.try_wait().with_context(|| format!("cannot wait for the {}", self.name))
+    }
+
+    /// SIGINT, up to `grace` to exit, then SIGKILL; the exit status.
+    fn stop(&mut self, grace: Duration) -> anyhow::Result<ExitStatus> {
+        if let Some(status) = self.exited()? {
+            return Ok(status);
+        }
+        // SAFETY: kill(2) on our own child, not reaped yet: its pid cannot have been reused.
+        unsafe {
+            libc::kill(self.child.id() as i32, libc::SIGINT);
+        }
+        let end = Instant::now() + grace;
+        while Instant::now() < end {
+            if let Some(status) = self.exited()? {
+                return Ok(status);
+            }
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        warn!(name = self.name, "did not stop on SIGINT; killing it");
+        self.child.kill().with_context(|| format!("cannot kill the {}", self.name))?;
+        self.child.wait().with_context(|| format!("cannot wait for the {}", self.name))
+    }
+}
+
+impl Drop for Kid {
+    fn drop(&mut self) {
+        let _ = self.stop(GRACE);
+    }
+}
+
+/// `s` without ANSI escape sequences (the children's tracing is coloured).
+fn strip_ansi(s: &str) -> String {
+    let mut out = String::with_capacity(s.len());
+    let mut chars = s.chars();
+    while let Some(c) = chars.next() {
+        if c == '\u{1b}' {
+            // CSI: ESC [ parameters… final byte in @..~
+            if chars.next() == Some('[') {
+                for c in chars.by_ref() {
+                    if ('@'..='~').contains(&c) {
+                        break;
+                    }
+                }
+            }
+        } else {
+            out.push(c);
+        }
+    }
+    out
+}
+
+/// Whether a line of the board's tracing reports a fall (`… truth … event=Fell …`).
+fn is_fall_line(line: &str) -> bool {
+    let plain = strip_ansi(line);
+    plain.contains(" truth") && plain.contains("event=Fell")
+}
+
+/// A thread copying `from`'s lines to our stderr as `[name] line`.
+fn pump(
+    name: &'static str,
+    from: impl Read + Send + 'static,
+    tx: Option<mpsc::Sender<String>>,
+    fell: Option<Arc<AtomicBool>>,
+    skip_json: bool,
+) {
+    let spawned = std::thread::Builder::new().name(format!("pump-{name}")).spawn(move || {
+        for line in BufReader::new(from).lines() {
+            let Ok(line) = line else { break };
+            if let Some(flag) = &fell {
+                if is_fall_line(&line) {
+                    flag.store(true, Ordering::Relaxed);
+                }
+            }
+            // The board dumps its report as pretty JSON at exit; it is in board.json.
+            let json = skip_json && (line.starts_with(['{', '}', ' ']) || line.is_empty());
+            if !json {
+                let _ = writeln!(std::io::stderr().lock(), "[{name}] {line}");
+            }
+            if let Some(tx) = &tx {
+                let _ = tx.send(line);
+            }
+        }
+    });
+    if let Err(e) = spawned {
+        warn!(name, "cannot start the output thread: {e}");
+    }
+}
+
+/// Flags between the supervisor and the recorder thread.
+#[derive(Default)]
+struct Flags {
+    /// The behavior reported `Done`.
+    done: AtomicBool,
+    /// The run is over: the recorder stops reading the bus.
+    quit: AtomicBool,
+}
+
+/// The recorder thread: every topic of `prefix` into `path` until `flags.quit`, then the truth
+/// log's events.
+fn record(
+    prefix: &str,
+    path: &Path,
+    truth_log: &Path,
+    flags: &Flags,
+) -> anyhow::Result<RecorderStats> {
+    let rec = Recorder::create(path, RecorderConfig::with_overflow(Overflow::Drop))?;
+    let bus = Bus::named(prefix, "sim-recorder", Wake::Spin)?;
+    let buffer = qos::MAX_SUBSCRIBER_BUFFER;
+    let states = bus.subscriber_with_buffer::<State>(Topic::State, buffer)?;
+    let commands = bus.subscriber_with_buffer::<Command>(Topic::Command, buffer)?;
+    let residuals = bus.subscriber_with_buffer::<Residuals>(Topic::Residuals, buffer)?;
+    let statuses = bus.subscriber_with_buffer::<BehaviorStatus>(Topic::Behavior, buffer)?;
+    let links = bus.subscriber_with_buffer::<LinkHealth>(Topic::Link, buffer)?;
+    let mut board_ns = 0u64;
+    let mut detections = 0u64;
+    while !flags.quit.load(Ordering::Relaxed) {
+        states.drain(|s| {
+            board_ns = s.board_time_us * 1000;
+            rec.state(board_ns, &s);
+        })?;
+        commands.drain(|c| {
+            rec.command(board_ns, &c);
+        })?;
+        residuals.drain(|r| {
+            rec.residuals(board_ns, &r);
+            if r.detections_total > detections {
+                detections = r.detections_total;
+                rec.detection((r.detection.t_s * 1e9) as u64, &r.detection);
+            }
+        })?;
+        statuses.drain(|b| {
+            rec.behavior(board_ns, &b);
+            if b.mode() == Some(Mode::Done) {
+                flags.done.store(true, Ordering::Relaxed);
+            }
+        })?;
+        links.drain(|l| {
+            rec.link(board_ns, &l);
+        })?;
+        // The subscribers queue 16 samples: 16 ms at 1 kHz.
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    // The board has stopped: its truth log is complete.
+    if let Ok(text) = std::fs::read_to_string(truth_log) {
+        for v in text.lines().filter_map(|l| serde_json::from_str::<Value>(l).ok()) {
+            if let Some(e) = truth_event(&v) {
+                rec.truth((e.time_s * 1e9) as u64, &e);
+            }
+        }
+    }
+    Ok(rec.finish()?)
+}
+
+/// A truth-log line back as the world's event (the log is the event's serde serialisation).
+fn truth_event(v: &Value) -> Option<proprio_sim::TruthEvent> {
+    use proprio_sim::{ContactKind, Event, FallReason, TruthEvent};
+    fn contact(v: &Value) -> Option<ContactKind> {
+        Some(match v {
+            Value::String(s) => match s.as_str() {
+                "None" => ContactKind::None,
+                "Floor" => ContactKind::Floor,
+                "Landing" => ContactKind::Landing,
+                _ => return None,
+            },
+            Value::Object(m) => {
+                let (k, n) = m.iter().next()?;
+                let n = u32::try_from(n.as_u64()?).ok()?;
+                match k.as_str() {
+                    "Riser" => ContactKind::Riser(n),
+                    "Edge" => ContactKind::Edge(n),
+                    "Tread" => ContactKind::Tread(n),
+                    "Obstacle" => ContactKind::Obstacle(n),
+                    _ => return None,
+                }
+            }
+            _ => return None,
+        })
+    }
+    let e = &v["event"];
+    let event = if let Some(c) = e.get("ToeFirstContact") {
+        Event::ToeFirstContact {
+            leg: u8::try_from(c["leg"].as_u64()?).ok()?,
+            kind: contact(&c["kind"])?,
+        }
+    } else if let Some(c) = e.get("BodyContact") {
+        Event::BodyContact { kind: contact(&c["kind"])? }
+    } else if let Some(c) = e.get("StairsClimbed") {
+        Event::StairsClimbed { tread: u32::try_from(c["tread"].as_u64()?).ok()? }
+    } else if let Some(f) = e.get("Fell") {
+        let r = &f["reason"];
+        let reason = if let Some(p) = r.get("Pitch") {
+            FallReason::Pitch { pitch: p["pitch"].as_f64()? }
+        } else {
+            FallReason::BodyContact { kind: contact(&r.get("BodyContact")?["kind"])? }
+        };
+        Event::Fell { reason }
+    } else {
+        return None;
+    };
+    Some(TruthEvent { time_s: v["time_s"].as_f64()?, event })
+}
+
+fn read_json(path: &Path, who: &str) -> anyhow::Result<Value> {
+    let text = std::fs::read_to_string(path)
+        .with_context(|| format!("the {who} wrote no report ({})", path.display()))?;
+    serde_json::from_str(&text).with_context(|| format!("the {who}'s report is not JSON"))
+}
+
+fn os(s: &str) -> OsString {
+    s.into()
+}
+
+fn run_processes(args: &SimArgs, plan: &Plan, stop: &AtomicBool) -> anyhow::Result<Summary> {
+    let prefix = match &args.prefix {
+        Some(p) => p.clone(),
+        None => {
+            let nanos =
+                std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH)?.subsec_nanos();
+            format!("proprio-sim-{}-{nanos}", std::process::id())
+        }
+    };
+    proprio_bus::validate_prefix(&prefix)?;
+    let out = &plan.out;
+    let report = |name: &str| out.join(format!("{name}.json"));
+    let truth_log = out.join("truth.jsonl");
+    let fell = Arc::new(AtomicBool::new(false));
+    let flags = Arc::new(Flags::default());
+    // `proprio <command> --robot R <extra…> --report DIR/<name>.json`
+    let common = |command: &str, name: &str, extra: &[OsString]| -> Vec<OsString> {
+        let mut v = vec![os(command), os("--robot"), args.robot.clone().into()];
+        v.extend_from_slice(extra);
+        v.extend([os("--report"), report(name).into()]);
+        v
+    };
+
+    // Children in the order they start (on an early error, dropping `kids` stops them). The
+    // observer and the behavior first, each once it says it is ready (building the observer's
+    // references takes a while), so that the board's motors are unpowered only as long as the
+    // gateway takes to link up: the board's clock runs from its start.
+    let mut kids: Vec<Kid> = Vec::with_capacity(4);
+    let (tx, rx) = mpsc::channel();
+    kids.push(Kid::start(
+        "observer",
+        &common(
+            "observer",
+            "observer",
+            &[
+                os("--prefix"),
+                os(&prefix),
+                os("--config"),
+                args.observer_config.clone().into(),
+                os("--gait"),
+                args.gait.clone().into(),
+            ],
+        ),
+        Some(tx),
+        None,
+    )?);
+    wait_line(&rx, &mut kids[0], "observer ready", Duration::from_secs(60))?;
+    let (tx, rx) = mpsc::channel();
+    kids.push(Kid::start(
+        "behavior",
+        &common(
+            "behavior",
+            "behavior",
+            &[
+                os("--prefix"),
+                os(&prefix),
+                os("--gait"),
+                args.gait.clone().into(),
+                os("--scenario"),
+                args.scenario.clone().into(),
+            ],
+        ),
+        Some(tx),
+        None,
+    )?);
+    wait_line(&rx, &mut kids[1], "behavior ready", Duration::from_secs(60))?;
+    let (tx, rx) = mpsc::channel();
+    kids.push(Kid::start(
+        "board",
+        &common(
+            "fakeboard",
+            "board",
+            &[
+                os("--scenario"),
+                args.scenario.clone().into(),
+                os("--seed"),
+                os(&plan.seed.to_string()),
+                os("--seconds"),
+                os(&plan.duration_s.to_string()),
+                os("--truth-log"),
+                truth_log.clone().into(),
+            ],
+        ),
+        Some(tx),
+        Some(Arc::clone(&fell)),
+    )?);
+    let pty = wait_line(&rx, &mut kids[2], "PTY ", Duration::from_secs(15))?;
+    info!(%pty, %prefix, "simulated board up");
+    kids.push(Kid::start(
+        "gateway",
+        &common(
+            "gateway",
+            "gateway",
+            &[
+                os("--port"),
+                os(&pty),
+                os("--prefix"),
+                os(&prefix),
+                os("--config"),
+                args.gateway_config.clone().into(),
+            ],
+        ),
+        None,
+        None,
+    )?);
+
+    let recorder = {
+        let (prefix, flags) = (prefix.clone(), Arc::clone(&flags));
+        let (path, log) = (out.join("recording.mcap"), truth_log.clone());
+        std::thread::Builder::new()
+            .name("proprio-sim-recorder".into())
+            .spawn(move || {
+                let r = record(&prefix, &path, &log, &flags);
+                // A failed recorder must not leave the supervisor waiting for `done`.
+                flags.quit.store(true, Ordering::Relaxed);
+                r
+            })
+            .context("cannot start the recorder thread")?
+    };
+
+    let supervised = supervise(&mut kids, stop, &fell, &flags);
+    // The board first, so that simulated time stops with the run.
+    let mut failure = supervised.as_ref().err().map(|e| anyhow!("{e:#}"));
+    for name in ["board", "gateway", "behavior", "observer"] {
+        let Some(kid) = kids.iter_mut().find(|k| k.name == name) else { continue };
+        let status = kid.stop(GRACE);
+        match status {
+            Ok(s) if s.success() => {}
+            Ok(s) => {
+                failure
+                    .get_or_insert_with(|| anyhow!("the {} failed while stopping ({s})", kid.name));
+            }
+            Err(e) => {
+                failure.get_or_insert(e);
+            }
+        }
+    }
+    flags.quit.store(true, Ordering::Relaxed);
+    let recorded = recorder.join().map_err(|_| anyhow!("the recorder thread panicked"))?;
+    if let Some(e) = failure {
+        return Err(e);
+    }
+    let ended_by = supervised?;
+    match recorded {
+        Ok(stats) => log_recording(&out.join("recording.mcap"), &stats),
+        Err(e) => warn!("no recording: {e:#}"),
+    }
+    summarise_processes(args, plan, ended_by, &report, &truth_log)
+}
+
+/// Waits for a line of `kid` containing `marker` (colours aside) and returns what follows it.
+fn wait_line(
+    rx: &mpsc::Receiver<String>,
+    kid: &mut Kid,
+    marker: &str,
+    timeout: Duration,
+) -> anyhow::Result<String> {
+    let end = Instant::now() + timeout;
+    loop {
+        match rx.recv_timeout(Duration::from_millis(50)) {
+            Ok(line) => {
+                let plain = strip_ansi(&line);
+                if let Some(at) = plain.find(marker) {
+                    return Ok(plain[at + marker.len()..].trim().to_owned());
+                }
+            }
+            Err(mpsc::RecvTimeoutError::Timeout) => {}
+            Err(mpsc::RecvTimeoutError::Disconnected) => {
+                let status = kid
+                    .child
+                    .wait()
+                    .with_context(|| format!("cannot wait for the {}", kid.name))?;
+                bail!("the {} exited unexpectedly ({status})", kid.name);
+            }
+        }
+        if let Some(status) = kid.exited()? {
+            bail!("the {} exited unexpectedly ({status})", kid.name);
+        }
+        if Instant::now() > end {
+            bail!("the {} did not say `{marker}` within {timeout:?}", kid.name);
+        }
+    }
+}
+
+/// Reaps the children until the run ends; why it ended, or the failure naming the child.
+fn supervise(
+    kids: &mut [Kid],
+    stop: &AtomicBool,
+    fell: &AtomicBool,
+    flags: &Flags,
+) -> anyhow::Result<&'static str> {
+    loop {
+        if stop.load(Ordering::Relaxed) {
+            return Ok("interrupted");
+        }
+        for kid in kids.iter_mut() {
+            if let Some(status) = kid.exited()? {
+                if kid.name == "board" && status.success() {
+                    return Ok(if fell.load(Ordering::Relaxed) { "fell" } else { "duration" });
+                }
+                bail!("the {} exited unexpectedly ({status})", kid.name);
+            }
+        }
+        if fell.load(Ordering::Relaxed) {
+            return Ok("fell");
+        }
+        if flags.done.load(Ordering::Relaxed) {
+            return Ok("done");
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+fn summarise_processes(
+    args: &SimArgs,
+    plan: &Plan,
+    ended_by: &str,
+    report: &dyn Fn(&str) -> PathBuf,
+    truth_log: &Path,
+) -> anyhow::Result<Summary> {
+    let board = read_json(&report("board"), "board")?;
+    let gateway = read_json(&report("gateway"), "gateway")?;
+    let observer = read_json(&report("observer"), "observer")?;
+    let behavior = read_json(&report("behavior"), "behavior")?;
+    let world = &board["world"];
+    let climbed = world["stairs_climbed"].as_u64().and_then(|n| u32::try_from(n).ok()).unwrap_or(0);
+    let fell = (!world["fell"].is_null()).then(|| fall_reason(&world["fell"]));
+    let mode = behavior["mode"].as_str().unwrap_or("stand");
+    let truth = match std::fs::read_to_string(truth_log) {
+        Ok(text) => text
+            .lines()
+            .filter_map(|l| serde_json::from_str::<Value>(l).ok())
+            .filter_map(|v| truth_record(&v))
+            .collect(),
+        Err(e) => {
+            warn!("cannot read the truth log {}: {e}", truth_log.display());
+            Vec::new()
+        }
+    };
+    let list = |v: &Value| v.as_array().cloned().unwrap_or_default();
+    let counters = &board["board"];
+    let missed = counters["late_ticks"].as_u64().unwrap_or(0)
+        + gateway["commands_zeroed_by_timeout"].as_u64().unwrap_or(0);
+    let mut outcome = outcome(&plan.scenario, climbed, fell, Mode::Stand);
+    outcome.final_mode = mode.into();
+    Ok(Summary {
+        scenario: args.scenario.display().to_string(),
+        runner: "multi-process".into(),
+        seed: plan.seed,
+        sim_time_s: board["board_time_s"].as_f64().unwrap_or(f64::NAN),
+        ended_by: ended_by.into(),
+        outcome,
+        detections: list(&observer["detections"])
+            .iter()
+            .filter_map(DetectionRecord::from_json)
+            .collect(),
+        truth,
+        mode_changes: list(&behavior["mode_changes"])
+            .iter()
+            .filter_map(ModeChangeRecord::from_json)
+            .collect(),
+        loop_stats: LoopStats {
+            cycles: behavior["cycles"].as_u64().unwrap_or(0),
+            missed_deadlines: missed,
+            frame_in_to_out_us: Latency::from_json(&gateway["frame_in_to_out_us"]),
+        },
+        link: LinkSummary {
+            gateway: GatewayCounters::from_json(&gateway),
+            board: counters.clone(),
+        },
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn utc_stamps_are_civil_dates() {
+        let t = |s: u64| utc_stamp(std::time::UNIX_EPOCH + Duration::from_secs(s));
+        assert_eq!(t(0), "1970-01-01T00-00-00Z");
+        // 2024-02-29 12:34:56 UTC (a leap day).
+        assert_eq!(t(1_709_210_096), "2024-02-29T12-34-56Z");
+        assert_eq!(t(951_782_400), "2000-02-29T00-00-00Z");
+    }
+
+    #[test]
+    fn fall_lines_are_found_through_colours() {
+        let coloured = "\u{1b}[2m2025-01-01T00:00:00Z\u{1b}[0m \u{1b}[32m INFO\u{1b}[0m \
+            \u{1b}[2mproprio_fakeboard::app\u{1b}[0m\u{1b}[2m:\u{1b}[0m truth \
+            \u{1b}[3mt\u{1b}[0m\u{1b}[2m=\u{1b}[0m3.2 \u{1b}[3mevent\u{1b}[0m\u{1b}[2m=\u{1b}[0mFell { reason: Pitch { pitch: 1.1 } }";
+        assert!(is_fall_line(coloured));
+        assert!(!is_fall_line(
+            "INFO proprio_fakeboard::app: truth t=1.0 event=StairsClimbed { tread: 1 }"
+        ));
+        assert!(!is_fall_line("INFO behavior: mode change: event=Fell"));
+    }
+
+    #[test]
+    fn truth_log_lines_read_back_as_events() {
+        use proprio_sim::{ContactKind, Event, FallReason, TruthEvent};
+        for e in [
+            TruthEvent {
+                time_s: 1.0,
+                event: Event::ToeFirstContact { leg: 1, kind: ContactKind::Riser(1) },
+            },
+            TruthEvent { time_s: 2.0, event: Event::StairsClimbed { tread: 3 } },
+            TruthEvent { time_s: 3.0, event: Event::BodyContact { kind: ContactKind::Edge(2) } },
+            TruthEvent {
+                time_s: 4.0,
+                event: Event::Fell { reason: FallReason::Pitch { pitch: 1.2 } },
+            },
+            TruthEvent {
+                time_s: 5.0,
+                event: Event::ToeFirstContact { leg: 0, kind: ContactKind::Landing },
+            },
+        ] {
+            let line = serde_json::to_string(&e).unwrap();
+            let v: Value = serde_json::from_str(&line).unwrap();
+            assert_eq!(truth_event(&v), Some(e), "{line}");
+        }
+    }
+}
