@@ -13,6 +13,7 @@
 //!   summary and recording (`--in-process`: the same in lockstep).
 //! - `proprio experiment table2`: the paper's Table II and Figs. 3–4 on the simulated robot.
 //! - `proprio plot`: residuals, PD tracking error and toe force per leg from a recording.
+//! - `proprio sysid`: the leg parameters and delay identified from a free-swing recording.
 //!
 //! The services run as subcommands of this one binary too, so that `cargo run -p proprio`
 //! alone builds everything a run starts: the supervisor starts `proprio <service>` children
@@ -26,6 +27,7 @@ mod model_eval;
 mod sim;
 mod summary;
 mod plot_cmd;
+mod sysid_cmd;
 mod supervise;
 mod trot;
 
@@ -72,6 +74,8 @@ enum Command {
     Experiment(experiment::ExperimentArgs),
     /// Plot a recording: residuals, PD tracking error, toe force per leg (PNG and SVG).
     Plot(plot_cmd::PlotArgs),
+    /// Identify the leg parameters and the board delay from a free-swing recording (paper II.B).
+    Sysid(sysid_cmd::SysidArgs),
 }
 
 #[derive(Subcommand)]
@@ -100,6 +104,7 @@ fn main() -> ExitCode {
         Command::Sim(args) => sim::run(&args),
         Command::Experiment(args) => experiment::run(&args),
         Command::Plot(args) => plot_cmd::run(&args),
+        Command::Sysid(args) => sysid_cmd::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

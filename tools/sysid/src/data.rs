@@ -153,3 +153,30 @@ fn input_at(
     let limit = pwm_limit(c.i_max, c.r, v).min(c.max_pwm);
     Some(cmd.pwm.map(|x| pwm_to_duty(duty_to_pwm(clamp_pwm(x, limit)))))
 }
+
+/// What to do with a recording whose recorder dropped `dropped` messages (`states` of them
+/// states, `commands` commands): nothing if none; refuse unless `allow_gaps`; with it, a loud
+/// warning — the fit then uses only the gap-free segments ([`Dataset::from_bus`] splits at
+/// every missing state and leaves out ticks without their command).
+pub fn recording_gaps(
+    source: &str,
+    dropped: u64,
+    states: u64,
+    commands: u64,
+    allow_gaps: bool,
+) -> Result<Option<String>, crate::SysidError> {
+    if dropped == 0 {
+        return Ok(None);
+    }
+    let what = format!(
+        "{source}: the recorder dropped {dropped} messages ({states} states, {commands} commands)"
+    );
+    if allow_gaps {
+        Ok(Some(format!("WARNING: {what}; fitting only the gap-free segments")))
+    } else {
+        Err(crate::SysidError::Incomplete(format!(
+            "{what}; refusing to fit an incomplete recording (--allow-gaps fits only its \
+             gap-free segments)"
+        )))
+    }
+}

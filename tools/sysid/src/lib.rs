@@ -28,7 +28,7 @@ pub mod nm;
 pub mod params;
 
 pub use config::{Bounds, FitSettings, SysidConfig};
-pub use data::{DataOptions, Dataset, GatewayClamp};
+pub use data::{recording_gaps, DataOptions, Dataset, GatewayClamp};
 pub use fit::{identify, FitRequest, Progress, Report, StartResult};
 pub use fragment::robot_toml_fragment;
 pub use generate::{run_in_harness, runtime_limits, RampPd, Run};
@@ -41,6 +41,9 @@ pub enum SysidError {
     /// The data hold nothing a fit can use.
     #[error("not enough data: {0}")]
     NoData(String),
+    /// A recording whose recorder dropped messages, not allowed.
+    #[error("{0}")]
+    Incomplete(String),
     /// Settings, bounds or a scenario that cannot be used.
     #[error("{0}")]
     Settings(String),
