@@ -45,7 +45,7 @@ pub struct LinearEstimate {
     pub i1_plus_jr: f64,
     /// `I2`, kg·m².
     pub i2: f64,
-    /// `Kt/R`, N·m/(A·Ω)… i.e. torque per volt.
+    /// `Kt/R`, N·m per volt of armature voltage.
     pub kt_over_r: f64,
     /// `Kt²/R`, N·m·s/rad (back-EMF damping).
     pub kt2_over_r: f64,
