@@ -2,7 +2,12 @@
 //!
 //! - **Stair**: during the ground trot, a leg whose phase is inside the stair detection window
 //!   (400–465 ms of the 800 ms cycle, the descending side short of touchdown) has an *offline*
-//!   position residual above the threshold (0.05 rad).
+//!   position residual above the threshold (0.05 rad). The same rule runs in the tread trot,
+//!   with the window carried to the same part of its flight, for the next riser. Beyond the
+//!   paper, the momentum observer's toe force (level frame) must push the toe back, by at least
+//!   `min_force_n` and more than up (`−Fx ≥ backward_ratio·|Fz|`): a riser stops the toe's way forward, a tread met early (the
+//!   body lower than the gait expects) stops its way down, and the residual alone cannot tell
+//!   them apart late in the swing.
 //! - **Obstacle**: during a bound, a leg in its expected flight, before its touchdown window
 //!   opens (`gait time < expected touchdown − lead`), has an *online* velocity residual above
 //!   5 rad/s, and both its position and velocity residuals exceed those of the other swinging
@@ -27,6 +32,7 @@ use crate::ring::Ring;
 use proprio_bus::{BehaviorStatus, Detection, DetectionKind, GaitId};
 use proprio_gait::StairDetection;
 use proprio_model::residual::Residual;
+use proprio_model::Vec2;
 
 /// Events waiting to be published.
 pub const QUEUE_LEN: usize = 16;
@@ -59,6 +65,8 @@ pub struct DetectInputs<'a> {
     pub offline: Option<&'a [Residual; 4]>,
     /// Online residuals, if meaningful.
     pub online: Option<&'a [Residual; 4]>,
+    /// Estimated external toe forces, level frame (x forward, z up), N.
+    pub toe_force: [Vec2; 4],
 }
 
 #[derive(Debug, Clone, Copy)]
@@ -132,13 +140,22 @@ impl Detector {
             let in_flight = st.is_in_expected_flight(leg);
 
             // Stair.
-            let in_window =
-                gait == Some(GaitId::GroundTrot) && s.stair.window.contains(st.phase[leg]);
+            let in_window = match gait {
+                Some(GaitId::GroundTrot) => s.stair.window.contains(st.phase[leg]),
+                Some(GaitId::TreadTrot) => s.stair.tread_window.contains(st.phase[leg]),
+                _ => false,
+            };
             let latch = &mut self.latches[leg][STAIR];
             latch.update(in_window, 0);
             if let (true, Some(off)) = (in_window, x.offline) {
                 let r = off[leg];
-                if r.pos > s.stair.threshold_rad && latch.may_fire(x.t_s, s.min_interval) {
+                let f = x.toe_force[leg];
+                let pushed_back =
+                    -f.x >= s.stair.backward_ratio * f.y.abs() && -f.x >= s.stair.min_force_n;
+                if r.pos > s.stair.threshold_rad
+                    && pushed_back
+                    && latch.may_fire(x.t_s, s.min_interval)
+                {
                     latch.fire(x.t_s);
                     push(&mut self.queue, &mut self.dropped, x, leg, DetectionKind::Stair, r);
                 }
@@ -233,7 +250,10 @@ mod tests {
         DetectSettings {
             stair: StairDetection {
                 window: PhaseWindow { start: 0.5, end: 0.58125 },
+                tread_window: PhaseWindow { start: 0.5, end: 0.6083 },
                 threshold_rad: 0.05,
+                backward_ratio: 1.1,
+                min_force_n: 5.0,
             },
             obstacle_vel: 5.0,
             cross_leg_pos: 0.03,
@@ -268,6 +288,7 @@ mod tests {
             status,
             offline: None,
             online: Some(online),
+            toe_force: [Vec2::zeros(); 4],
         });
         let mut out = Vec::new();
         loop {
@@ -331,7 +352,7 @@ mod tests {
     }
 
     #[test]
-    fn stair_only_in_the_ground_trot_window() {
+    fn stair_only_in_the_trot_windows_and_only_when_pushed_back() {
         let mut d = Detector::new(settings());
         let off = [Residual { pos: 0.06, vel: 1.0 }; 4];
         let mut s = BehaviorStatus { gait: GaitId::GroundTrot.code(), ..Default::default() };
@@ -342,22 +363,42 @@ mod tests {
             status: &s,
             offline: Some(&off),
             online: None,
+            toe_force: [Vec2::new(-10.0, 2.0); 4],
         });
         let (e, n) = d.publish();
         assert_eq!((e.leg, e.kind, n), (1, DetectionKind::Stair.code(), 1));
         let (e, n) = d.publish();
         assert_eq!((e.leg, n), (3, 2));
         assert_eq!(d.publish().1, 2);
+        // The tread trot has its own window; a toe force pushing up more than back is the
+        // tread met early, not a riser.
         s.gait = GaitId::TreadTrot.code();
         s.phase = [0.52; 4];
         let mut d = Detector::new(settings());
-        d.step(&DetectInputs {
+        d.step(&DetectInputs { toe_force: [Vec2::new(-5.0, 8.0); 4], ..inputs(&s, &off) });
+        assert_eq!(d.publish().1, 0);
+        d.step(&DetectInputs { t_s: 1.1, ..inputs(&s, &off) });
+        let (e, n) = d.publish();
+        assert_eq!((e.leg, e.kind, n), (0, DetectionKind::Stair.code(), 1));
+        // Pushed back, but too weakly to be a riser.
+        let mut d = Detector::new(settings());
+        d.step(&DetectInputs { toe_force: [Vec2::new(-4.0, 0.0); 4], ..inputs(&s, &off) });
+        assert_eq!(d.publish().1, 0);
+        s.phase = [0.7; 4];
+        let mut d = Detector::new(settings());
+        d.step(&inputs(&s, &off));
+        assert_eq!(d.publish().1, 0, "outside the tread window");
+    }
+
+    /// A sample at t = 1 s with the toes pushed straight back (a riser).
+    fn inputs<'a>(s: &'a BehaviorStatus, off: &'a [Residual; 4]) -> DetectInputs<'a> {
+        DetectInputs {
             t_s: 1.0,
             seq: 1000,
-            status: &s,
-            offline: Some(&off),
+            status: s,
+            offline: Some(off),
             online: None,
-        });
-        assert_eq!(d.publish().1, 0);
+            toe_force: [Vec2::new(-10.0, 2.0); 4],
+        }
     }
 }

@@ -180,6 +180,11 @@ impl Observer {
             status,
             offline: offline.as_ref(),
             online: online.as_ref(),
+            // The momentum observer's toe forces, turned into the level frame.
+            toe_force: self.momentum.toe_force().map(|f| {
+                let (s, c) = pitch.sin_cos();
+                Vec2::new(c * f.x - s * f.y, s * f.x + c * f.y)
+            }),
         });
         let (detection, total) = self.detector.publish();
 
@@ -310,6 +315,14 @@ impl OfflineSet {
 
     /// Starts or advances a rebuild as needed and returns the offline residuals, if the status
     /// says a trot is running, settled, with the gains its reference was built for.
+    ///
+    /// The reference is the leg following the trot's own triangle. The behavior may move that
+    /// triangle — turn it by the body's pitch (the tread trot stays level with the treads) or
+    /// shift it to hold the body's pitch — and publishes the targets it used
+    /// (`BehaviorStatus::target_theta`); the difference to the triangle's own targets at that
+    /// phase is taken off the measured angles before the comparison. For a constant offset
+    /// this is exact to first order (the PD tracks the moved targets the same way), and for
+    /// the unmoved ground trot it is zero.
     fn step(
         &mut self,
         params: &LegParams,
@@ -336,7 +349,16 @@ impl OfflineSet {
         if !(same(status.kp, gains.kp) && same(status.kd, gains.kd)) {
             return None;
         }
-        Some(std::array::from_fn(|l| reference.residual(status.phase[l], &measured[l])))
+        let trot = *reference.trot();
+        Some(std::array::from_fn(|l| {
+            let m = &measured[l];
+            let published = Vec2::new(status.target_theta[2 * l], status.target_theta[2 * l + 1]);
+            let offset = match trot.theta_at_phase(params, status.phase[l]) {
+                Ok(own) if published.iter().all(|x| x.is_finite()) => published - own,
+                _ => Vec2::zeros(),
+            };
+            reference.residual(status.phase[l], &LegState::new(m.theta - offset, m.dtheta))
+        }))
     }
 
     fn start_if_needed(&mut self, params: &LegParams, kind: TrotKind, voltage: f64) {

@@ -395,9 +395,10 @@ mod tests {
         let wrap = r.expected(799.5 / 800.0);
         let (a, b) = (r.samples()[799].state, r.samples()[0].state);
         assert!((wrap.theta - 0.5 * (a.theta + b.theta)).norm() < 1e-12);
-        // The leg follows its target closely but not exactly (PD lag).
+        // The leg follows its target but not exactly: at the apex, after the quick lift, the
+        // PD (Kp 0.9) lags by a fraction of a radian.
         let lag = (r.samples()[400].state.theta - trot.theta_at_phase(&p, 0.5).unwrap()).norm();
-        assert!(lag > 1e-3 && lag < 0.3, "{lag}");
+        assert!(lag > 1e-3 && lag < 0.6, "{lag}");
     }
 
     #[test]

@@ -328,8 +328,9 @@ fn a_known_toe_force_is_recovered_by_the_momentum_estimate() {
         assert!(worst < 0.15, "shipped truth, F = {force:?} at {start} s: error {worst}");
     }
     // In the fast part of the swing the force's joint torque Jᵀ·F changes as the leg turns,
-    // and the estimate lags it by the observer's time constant 1/K_O: measured 11 % at the
-    // shipped K_O = 100/s, 3.5 % at 300/s, 1.2 % at 900/s (for 15 N up).
+    // and the estimate lags it by the observer's time constant 1/K_O: measured 16 % at the
+    // shipped K_O = 100/s on the shipped ground trot (11 % on MODEL.md's smaller triangle),
+    // about a third of that at 300/s (for 15 N up).
     let swing = (2.72, Vec2::new(0.0, 15.0));
     let (at_shipped, _) = push_and_estimate(TruthSpec::NOMINAL, 0, swing.0, swing.1);
     let (faster, _) = push_and_estimate_gain(TruthSpec::NOMINAL, 0, swing.0, swing.1, 3.0 * gain);
@@ -337,7 +338,7 @@ fn a_known_toe_force_is_recovered_by_the_momentum_estimate() {
         "matched truth, in the swing: error {at_shipped:.4} at K_O {gain}, {faster:.4} at {}",
         3.0 * gain
     );
-    assert!(at_shipped < 0.15, "{at_shipped}");
+    assert!(at_shipped < 0.2, "{at_shipped}");
     assert!(faster < 0.1 && faster < at_shipped / 2.0, "{faster} vs {at_shipped}");
 }
 

@@ -19,6 +19,8 @@ pub struct GaitConfig {
     pub pd: PdConfig,
     /// Stair contact during the ground trot (paper III.A).
     pub stair_detection: StairDetectionConfig,
+    /// The climbing behavior (paper III.B–E).
+    pub climb: ClimbConfig,
 }
 
 /// One trot's triangle and timing.
@@ -95,6 +97,16 @@ pub struct StairDetectionConfig {
     pub window_end_ms: f64,
     /// Offline position residual `r_θ` above which a stair is flagged, rad.
     pub threshold_rad: f64,
+    /// The tread trot's window, ms into its cycle at `tread_trot.period_ms`: it may run up to
+    /// just short of touchdown, the toe-direction test telling a riser from the tread.
+    pub tread_window_start_ms: f64,
+    pub tread_window_end_ms: f64,
+    /// ...with the estimated toe force pushing the toe back at least this many times more than
+    /// up: a riser, not the ground met early...
+    pub backward_ratio: f64,
+    /// ...and by at least this much, N (a riser stops a toe with a force; a swing slightly off
+    /// its reference does not).
+    pub min_force_n: f64,
 }
 
 impl TrotConfig {
@@ -160,5 +172,218 @@ impl Validate for GaitConfig {
         // The window must end inside the expected flight, or the floor is taken for the stair.
         c.within("stair_detection.window_end_ms", s.window_end_ms, lift_off, touchdown);
         c.within("stair_detection.threshold_rad", s.threshold_rad, 1e-6, 1.0);
+        c.within("stair_detection.backward_ratio", s.backward_ratio, 0.0, 100.0);
+        c.within("stair_detection.min_force_n", s.min_force_n, 0.0, 1000.0);
+        let t = &self.tread_trot;
+        let (lift_off, touchdown) =
+            (t.stance_back_ms, t.stance_back_ms + t.swing_up_ms + t.swing_down_ms);
+        c.within(
+            "stair_detection.tread_window_start_ms",
+            s.tread_window_start_ms,
+            lift_off,
+            touchdown,
+        );
+        c.greater_than(
+            "stair_detection.tread_window_end_ms",
+            s.tread_window_end_ms,
+            "stair_detection.tread_window_start_ms",
+            s.tread_window_start_ms,
+        );
+        c.within("stair_detection.tread_window_end_ms", s.tread_window_end_ms, lift_off, touchdown);
+        self.climb.validate(c);
     }
+}
+
+/// Toe depths and lengths the five-bar can reach, m (MODEL.md: 0.1 to 0.3).
+const REACH: (f64, f64) = (0.1, 0.3);
+
+impl Validate for ClimbConfig {
+    fn validate(&self, c: &mut Check) {
+        c.within("climb.stand_depth", self.stand_depth, REACH.0, REACH.1);
+        c.within("climb.stand_ms", self.stand_ms, 0.0, 60_000.0);
+        c.within("climb.nominal_supply_v", self.nominal_supply_v, 1.0, 60.0);
+        c.within("climb.tread_trot_min_ms", self.tread_trot_min_ms, 0.0, 60_000.0);
+        c.greater_than(
+            "climb.tread_trot_max_ms",
+            self.tread_trot_max_ms,
+            "climb.tread_trot_min_ms",
+            self.tread_trot_min_ms,
+        );
+        c.within("climb.tread_trot_blend_ms", self.tread_trot_blend_ms, 0.0, 10_000.0);
+        c.within("climb.tread_confirmations", self.tread_confirmations.into(), 1.0, 10.0);
+        c.within("climb.level_pitch_deg", self.level_pitch_deg, 0.1, 45.0);
+        c.within("climb.pitch_max_deg", self.pitch_max_deg, 0.0, 59.0);
+        c.within("climb.posture_gain", self.posture_gain, 0.0, 1.0);
+        c.within("climb.posture_max", self.posture_max, 0.0, 0.1);
+        c.within("climb.posture_tau_ms", self.posture_tau_ms, 1.0, 10_000.0);
+        c.within("climb.rear_deeper", self.rear_deeper, 0.0, 0.1);
+        c.within("climb.exit_cycles", self.exit_cycles, 0.0, 1000.0);
+        self.bound_front.validate_as("climb.bound_front", c);
+        self.bound_rear.validate_as("climb.bound_rear", c);
+        let r = &self.recover;
+        let key = |name: &str| format!("climb.recover.{name}");
+        for (name, ms) in
+            [("retract_ms", r.retract_ms), ("swing_ms", r.swing_ms), ("extend_ms", r.extend_ms)]
+        {
+            c.within(&key(name), ms, 1.0, 5000.0);
+        }
+        for (name, m) in [
+            ("retract_length", r.retract_length),
+            ("swing_depth", r.swing_depth),
+            ("land_depth", r.land_depth),
+        ] {
+            c.within(&key(name), m, REACH.0, REACH.1);
+        }
+        for (name, m) in [("swing_x", r.swing_x), ("land_x", r.land_x)] {
+            c.within(&key(name), m, -0.2, 0.2);
+        }
+        c.within(&key("lift"), r.lift, 0.0, 0.1);
+    }
+}
+
+impl BoundConfig {
+    fn validate_as(&self, section: &str, c: &mut Check) {
+        let key = |name: &str| format!("{section}.{name}");
+        for (name, ms) in [
+            ("gather_ms", self.gather_ms),
+            ("push_ms", self.push_ms),
+            ("retract_ms", self.retract_ms),
+            ("swing_ms", self.swing_ms),
+            ("extend_ms", self.extend_ms),
+            ("settle_ms", self.settle_ms),
+        ] {
+            c.within(&key(name), ms, 1.0, 5000.0);
+        }
+        for (name, m) in [
+            ("start_depth", self.start_depth),
+            ("push_length", self.push_length),
+            ("retract_length", self.retract_length),
+            ("swing_depth", self.swing_depth),
+            ("land_depth", self.land_depth),
+        ] {
+            c.within(&key(name), m, REACH.0, REACH.1);
+        }
+        for (name, m) in
+            [("start_x", self.start_x), ("swing_x", self.swing_x), ("land_x", self.land_x)]
+        {
+            c.within(&key(name), m, -0.2, 0.2);
+        }
+        c.within(&key("push_pwm"), self.push_pwm, 0.0, 1.0);
+        c.within(&key("settle_preload"), self.settle_preload, 0.0, 0.1);
+        c.within(&key("support_push"), self.support_push, 0.0, 200.0);
+        c.within(&key("stance_kx"), self.stance_kx, 0.0, 20_000.0);
+        c.within(&key("stance_kz"), self.stance_kz, 0.0, 20_000.0);
+        c.within(&key("stance_dx"), self.stance_dx, 0.0, 1000.0);
+        c.within(&key("stance_dz"), self.stance_dz, 0.0, 1000.0);
+        c.within(&key("kp"), self.kp, 0.0, 100.0);
+        c.within(&key("kd"), self.kd, 0.0, 10.0);
+    }
+}
+
+/// The climbing behavior's numbers (paper III.B–E): everything the behavior uses beyond the
+/// two trots. Toe points are in the *level* hip frame (x forward, z up, rotated from the leg
+/// frame by the measured pitch), so that they mean the same on a pitched body.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ClimbConfig {
+    /// Standing before the trot: toe depth below the hip, m, and for how long, ms.
+    pub stand_depth: f64,
+    pub stand_ms: f64,
+    /// Supply the open-loop PWM values are tuned at, V: they are scaled by nominal/measured.
+    pub nominal_supply_v: f64,
+    /// The front pair's bound onto the next tread.
+    pub bound_front: BoundConfig,
+    /// The rear pair's bound.
+    pub bound_rear: BoundConfig,
+    /// Stepping over an obstacle met in a bound's swing (paper III.C).
+    pub recover: RecoverConfig,
+    /// Trot on the tread between bounds (paper III.D): at most this long, ms, before the next
+    /// front bound; a stair contact of a front leg ends it sooner.
+    pub tread_trot_max_ms: f64,
+    /// ...and at least this long, ms (the legs settle on the tread first).
+    pub tread_trot_min_ms: f64,
+    /// The toes move from where the bound left them onto the triangle over this long, ms.
+    pub tread_trot_blend_ms: f64,
+    /// Stair detections of one pair, each within 1.5 tread-trot periods of the last, that
+    /// make a riser contact in the tread trot (a tread met early looks like one once).
+    pub tread_confirmations: u32,
+    /// The pitch limiter on the stairs: above `pitch_max_deg` the front toes stand shallower and
+    /// the rear toes deeper by `posture_gain` m per rad over it, at most `posture_max` m,
+    /// low-passed with `posture_tau_ms`.
+    pub pitch_max_deg: f64,
+    pub posture_gain: f64,
+    pub posture_max: f64,
+    pub posture_tau_ms: f64,
+    /// On the stairs the rear toes stand this much deeper (tread trot and supporting), m, so
+    /// that the back of the pitched body clears the riser the rear legs are about to climb.
+    pub rear_deeper: f64,
+    /// Top reached (paper III.E): |pitch| below this after a bound cycle, degrees.
+    pub level_pitch_deg: f64,
+    /// Then trot on for this many ground-trot cycles and stand.
+    pub exit_cycles: f64,
+}
+
+/// One pair's bound: push off, retract to minimum length, swing forward, touch down, settle
+/// (paper III.B, Fig. 6). Phase times in ms, toe points in the level hip frame, m.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BoundConfig {
+    /// All four toes move from the gait they were in to the bound's start posture.
+    pub gather_ms: f64,
+    /// Start posture of the bounding pair's toes (x ahead of the hip, depth below it).
+    pub start_x: f64,
+    pub start_depth: f64,
+    /// Push off: the bounding legs extend to `push_length` with PD plus `push_pwm` open-loop
+    /// extension PWM per motor.
+    pub push_ms: f64,
+    pub push_length: f64,
+    pub push_pwm: f64,
+    /// Retract to `retract_length` (about the minimum, 0.1 m).
+    pub retract_ms: f64,
+    pub retract_length: f64,
+    /// Swing forward to `(swing_x, −swing_depth)`.
+    pub swing_ms: f64,
+    pub swing_x: f64,
+    pub swing_depth: f64,
+    /// Extend to `(land_x, −land_depth)`; touchdown expected at the end of it.
+    pub extend_ms: f64,
+    pub land_x: f64,
+    pub land_depth: f64,
+    /// Settle on the new tread before the next phase, standing `settle_preload` m deeper than
+    /// where the toe met it (at most `land_depth`).
+    pub settle_ms: f64,
+    pub settle_preload: f64,
+    /// The supporting pair stands by force (a spring-damper on the toe, level frame): extra
+    /// downward push for normal force (paper III.B), N per leg.
+    pub support_push: f64,
+    /// Stance spring-damper of the supporting pair and of the bounding pair once landed:
+    /// stiffness N/m and damping N·s/m along level x (soft: the body travels over the toe)
+    /// and z.
+    pub stance_kx: f64,
+    pub stance_kz: f64,
+    pub stance_dx: f64,
+    pub stance_dz: f64,
+    /// PD gains of the bounding legs during the bound.
+    pub kp: f64,
+    pub kd: f64,
+}
+
+/// Obstacle recovery: the leg that hit retracts and swings over it while the other diagonal
+/// extends to lift the body (paper III.C).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RecoverConfig {
+    /// Retract the leg that hit, ms, to `retract_length`, m.
+    pub retract_ms: f64,
+    pub retract_length: f64,
+    /// Swing it forward and higher, to `(swing_x, −swing_depth)`, ms.
+    pub swing_ms: f64,
+    pub swing_x: f64,
+    pub swing_depth: f64,
+    /// Step down onto the obstacle at `(land_x, −land_depth)`, ms.
+    pub extend_ms: f64,
+    pub land_x: f64,
+    pub land_depth: f64,
+    /// The other diagonal's extension while it does, m deeper than its target.
+    pub lift: f64,
 }

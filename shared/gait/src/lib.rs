@@ -18,7 +18,10 @@ pub mod leg;
 pub mod triangle;
 pub mod trot;
 
-pub use config::{GaitConfig, PdConfig, StairDetectionConfig, TreadTrotConfig, TrotConfig};
+pub use config::{
+    BoundConfig, ClimbConfig, GaitConfig, PdConfig, RecoverConfig, StairDetectionConfig,
+    TreadTrotConfig, TrotConfig,
+};
 pub use leg::Leg;
 pub mod ramp;
 pub use ramp::{RampError, SpeedRamp};

@@ -215,8 +215,15 @@ pub struct StairDetection {
     /// Phase window, 400–465 ms of the 800 ms cycle by default: the descending side, ending
     /// short of touchdown so that the floor is not taken for the stair.
     pub window: PhaseWindow,
+    /// The tread trot's window: a toe meeting the next riser ends the tread trot (paper III.D
+    /// lines the robot up with the next stair).
+    pub tread_window: PhaseWindow,
     /// Offline position residual that flags a stair, rad.
     pub threshold_rad: f64,
+    /// The toe force must push back at least this many times more than up...
+    pub backward_ratio: f64,
+    /// ...and by at least this much, N.
+    pub min_force_n: f64,
 }
 
 /// Both trots and the stair detection rule, built once from `config/gait.toml`.
@@ -236,7 +243,19 @@ impl Gaits {
         let period = config.trot.period_ms;
         let window =
             PhaseWindow { start: s.window_start_ms / period, end: s.window_end_ms / period };
-        Ok(Self { ground, tread, stair: StairDetection { window, threshold_rad: s.threshold_rad } })
+        let tread_period = config.tread_trot.period_ms;
+        let tread_window = PhaseWindow {
+            start: s.tread_window_start_ms / tread_period,
+            end: s.tread_window_end_ms / tread_period,
+        };
+        let stair = StairDetection {
+            window,
+            tread_window,
+            threshold_rad: s.threshold_rad,
+            backward_ratio: s.backward_ratio,
+            min_force_n: s.min_force_n,
+        };
+        Ok(Self { ground, tread, stair })
     }
 
     /// The ground trot's stair detection window as a phase window (scales with the period).

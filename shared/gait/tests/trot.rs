@@ -1,15 +1,66 @@
 //! The trots against MODEL.md "Gait facts": corners, timing, continuity, reachability, pairing
-//! and windows, and the config's checks.
+//! and windows, and the config's checks. The shipped `config/gait.toml` starts from those facts
+//! and tunes some of them for the simulated stairs (a deeper ground trot, a wider tread trot
+//! kept level); the tests here run on the shipped file with MODEL.md's numbers put back, and
+//! check that the shipped file itself builds.
 
 use proprio_config::ConfigError;
 use proprio_gait::{GaitConfig, GaitError, Gaits, Leg, Trot, TrotKind};
 use proprio_model::{LegKinematics, LegParams, Vec2};
 use std::path::Path;
 
-const GAIT_TOML: &str = include_str!("../../../config/gait.toml");
+const SHIPPED: &str = include_str!("../../../config/gait.toml");
+
+/// `text` with `key = value` set in `[section]` (the rest of the line, a comment, dropped).
+fn set(text: &str, section: &str, key: &str, value: &str) -> String {
+    let mut current = "";
+    let mut found = false;
+    let lines: Vec<String> = text
+        .lines()
+        .map(|line| {
+            let trimmed = line.trim_start();
+            if trimmed.starts_with('[') {
+                current = trimmed.trim_start_matches('[').split(']').next().unwrap_or("");
+            } else if current == section
+                && trimmed.split('=').next().map(str::trim) == Some(key)
+                && !found
+            {
+                found = true;
+                return format!("{key} = {value}");
+            }
+            line.to_owned()
+        })
+        .collect();
+    assert!(found, "{section}.{key} not in gait.toml");
+    lines.join("\n")
+}
+
+/// The shipped gait.toml with MODEL.md "Gait facts" for both trots.
+fn model_md() -> String {
+    let mut t = SHIPPED.to_owned();
+    for (section, key, value) in [
+        ("trot", "a", "0.12"),
+        ("trot", "d", "0.18"),
+        ("trot", "beta_deg", "15.0"),
+        ("tread_trot", "a", "0.13"),
+        ("tread_trot", "d", "0.18"),
+        ("tread_trot", "beta_deg", "5.0"),
+        ("tread_trot", "slope_deg", "30.0"),
+    ] {
+        t = set(&t, section, key, value);
+    }
+    t
+}
 
 fn config() -> GaitConfig {
-    proprio_config::parse(Path::new("config/gait.toml"), GAIT_TOML).unwrap()
+    proprio_config::parse(Path::new("config/gait.toml"), &model_md()).unwrap()
+}
+
+#[test]
+fn the_shipped_gait_toml_builds() {
+    let shipped: GaitConfig =
+        proprio_config::parse(Path::new("config/gait.toml"), SHIPPED).unwrap();
+    Gaits::new(&shipped, &LegParams::TABLE_I).unwrap();
 }
 
 fn gaits() -> Gaits {
@@ -215,29 +266,30 @@ fn parse(text: &str) -> Result<GaitConfig, ConfigError> {
 
 #[test]
 fn config_errors_name_the_key() {
-    let unknown = GAIT_TOML.replace("[pd]", "[pd]\nki = 0.1");
+    let gait_toml = model_md();
+    let unknown = gait_toml.replace("[pd]", "[pd]\nki = 0.1");
     let e = parse(&unknown).unwrap_err().to_string();
     assert!(e.contains("ki"), "{e}");
 
-    let bad_sum = GAIT_TOML.replace("stance_front_ms = 300.0", "stance_front_ms = 310.0");
+    let bad_sum = gait_toml.replace("stance_front_ms = 300.0", "stance_front_ms = 310.0");
     let e = parse(&bad_sum).unwrap_err().to_string();
     assert!(e.contains("trot.stance_front_ms") && e.contains("adding up to period_ms"), "{e}");
 
-    let window = GAIT_TOML.replace("window_end_ms = 465.0", "window_end_ms = 520.0");
+    let window = gait_toml.replace("window_end_ms = 465.0", "window_end_ms = 520.0");
     let e = parse(&window).unwrap_err().to_string();
     assert!(e.contains("stair_detection.window_end_ms"), "{e}");
 
-    let fractional = GAIT_TOML
+    let fractional = gait_toml
         .replace("period_ms = 800.0", "period_ms = 800.5")
         .replace("stance_front_ms = 300.0", "stance_front_ms = 300.5");
     let e = parse(&fractional).unwrap_err().to_string();
     assert!(e.contains("trot.period_ms") && e.contains("whole number"), "{e}");
 
-    let flat = GAIT_TOML.replace("a = 0.12", "a = 0.19");
+    let flat = gait_toml.replace("a = 0.12", "a = 0.19");
     let e = parse(&flat).unwrap_err().to_string();
     assert!(e.contains("trot.a"), "{e}");
 
-    let missing = GAIT_TOML.replace("slope_deg = 30.0", "");
+    let missing = gait_toml.replace("slope_deg = 30.0", "");
     let e = parse(&missing).unwrap_err().to_string();
     assert!(e.contains("slope_deg"), "{e}");
 }
