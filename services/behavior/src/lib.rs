@@ -1,78 +1,31 @@
-//! The behavior: the state machine of paper section III (stand → trot on the floor → stair
-//! contact → bound front and rear pairs → recover from obstacles → tread trot → exit), the
-//! gaits and the PD law (eq. 5). A pure library: [`Behavior::step`] takes a state sample and
-//! the newest residuals and returns the command, the status published for the observer and
-//! any mode change; no I/O, no clock, no allocation after [`Behavior::new`].
+//! The behavior: the state machine of paper section III, the gaits and the PD law (eq. 5). A
+//! pure library: [`Behavior::step`] takes a state sample and the newest residuals and returns
+//! the command, the status published for the observer and any mode change; no I/O, no clock,
+//! no allocation after [`Behavior::new`].
+//!
+//! The climb ([`Task::Climb`]), every number from `config/gait.toml`:
+//! - **stand** `climb.stand_ms`, then **trot** on the floor (III.A): the ground trot's triangle
+//!   with PD, its phases and expected flights published for the observer's offline reference;
+//! - a **stair** detection on a front leg (the observer's offline residual in the descending
+//!   window) → **bound the front pair** onto the tread, the rear pair pushing for normal force
+//!   ([`bound`], III.B) → **bound the rear pair** likewise;
+//! - an **obstacle** detection on a swinging leg during a bound → **recover** (III.C): that leg
+//!   retracts and steps onto it while the other diagonal extends;
+//! - after a bound cycle, a level pitch (IMU, `climb.level_pitch_deg`) means the top is reached
+//!   → **exit**: trot on `climb.exit_cycles` cycles and stand (**done**, III.E); otherwise
+//!   **tread trot** (III.D) with the triangle rotated to the stair slope, at least
+//!   `tread_trot_min_ms` and until a front leg's stair contact or `tread_trot_max_ms` → the next
+//!   front bound.
+//!
+//! Open-loop PWM is scaled by `climb.nominal_supply_v` over the measured supply, so that a
+//! sagging battery pushes as hard (the paper's bounds shrank as its battery ran down).
+//!
+//! [`Task::FreeSwingRamp`] stands, then traces the ground trot's triangle (in the leg frame)
+//! with the speed ramping (paper II.B's identification data, `proprio_gait::SpeedRamp`).
 
 pub mod app;
+pub mod bound;
+pub mod legs;
+mod machine;
 
-use proprio_bus::{BehaviorStatus, Command, Mode, Residuals, State};
-use proprio_config::RobotConfig;
-use proprio_gait::{GaitConfig, GaitError};
-
-/// What the behavior is asked to do.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum Task {
-    /// Trot to the stairs and climb them (paper III).
-    Climb,
-    /// Body held in the air, legs tracing the ground trot's triangle while the speed ramps
-    /// linearly from `from_strides_per_s` to `to_strides_per_s` over `ramp_s` (paper II.B:
-    /// the identification data).
-    FreeSwingRamp { from_strides_per_s: f64, to_strides_per_s: f64, ramp_s: f64 },
-}
-
-/// Why the mode changed (traced at info level by the shell).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct ModeChange {
-    /// Gait time of the change, s since the behavior's first state.
-    pub t_s: f64,
-    pub from: Mode,
-    pub to: Mode,
-    pub reason: &'static str,
-}
-
-/// What one control cycle produced.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Output {
-    pub command: Command,
-    /// Numbered like the command (`status.seq == command.seq`), for the observer's pairing.
-    pub status: BehaviorStatus,
-    pub change: Option<ModeChange>,
-}
-
-/// Why a behavior could not be built.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum BehaviorError {
-    #[error("gait: {0}")]
-    Gait(#[from] GaitError),
-}
-
-/// The behavior's state machine.
-#[derive(Debug, Clone)]
-pub struct Behavior {
-    _task: Task,
-}
-
-impl Behavior {
-    /// The behavior for `robot` (its nominal leg gives the inverse kinematics) with the gaits of
-    /// `gait`.
-    pub fn new(
-        _robot: &RobotConfig,
-        _gait: &GaitConfig,
-        task: Task,
-    ) -> Result<Self, BehaviorError> {
-        Ok(Self { _task: task })
-    }
-
-    /// One control cycle: the command computed from `state` at host time `now_ns`, using the
-    /// newest `residuals` the observer published (from an earlier state).
-    pub fn step(&mut self, state: &State, _residuals: &Residuals, now_ns: u64) -> Output {
-        let command = Command { state_seq: state.seq, computed_ns: now_ns, ..Command::default() };
-        Output { command, status: BehaviorStatus::default(), change: None }
-    }
-
-    /// The current mode.
-    pub fn mode(&self) -> Mode {
-        Mode::Stand
-    }
-}
+pub use machine::{Behavior, BehaviorError, ModeChange, Output, Task};

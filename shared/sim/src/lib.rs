@@ -35,7 +35,7 @@ pub use contact::ContactParams;
 pub use imu::ImuReading;
 pub use scenario::{
     LinkSpec, ObstacleSpec, PowerSpec, RunSpec, Scenario, SensorSpec, Side, StairsSpec, StartSpec,
-    TruthSpec, WorldSpec,
+    TaskKind, TaskSpec, TruthSpec, WorldSpec,
 };
 pub use terrain::{ContactKind, Terrain};
 pub use truth::{Event, Fall, FallReason, TickEvents, TruthEvent};

@@ -19,10 +19,12 @@
 
 mod controller;
 mod harness;
+mod runtime;
 mod scheduled;
 
 pub use controller::{Controller, StandingPd};
 pub use harness::{Harness, HarnessError, Step, COMPUTE_NS, FRAME_IN_NS};
+pub use runtime::{Runtime, RuntimeError, EVENTS_RESERVED};
 pub use scheduled::{
     hold_body_for_free_swing, ScheduledError, ScheduledTrot, TrotSchedule, DETECTIONS_RESERVED,
     FREE_SWING_HEIGHT_M, MAX_COMMAND_LAG,

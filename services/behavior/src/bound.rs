@@ -1,0 +1,282 @@
+//! One pair's bound (paper III.B, Fig. 6) and the obstacle recovery inside it (III.C), as toe
+//! targets over the bound's own clock.
+//!
+//! Timeline, from the bound's start (each span a [`BoundConfig`] time):
+//! gather → push → retract → swing → extend (touchdown expected at its end) → settle.
+//! The bounding pair pushes off with PD and open-loop extension PWM, retracts to about the
+//! minimum length, swings forward in the air and extends onto the next tread; the supporting
+//! pair holds under its hips with open-loop extension PWM for normal force. The expected
+//! flight of the bounding legs is from the end of the push to the end of the extension.
+//!
+//! An obstacle reported for a swinging leg ([`Bound::obstacle`]) replaces the rest of that
+//! leg's swing with the recovery: retract to the minimum length, swing forward higher, step
+//! down onto the obstacle; the other diagonal's two legs extend by `lift` meanwhile.
+
+use crate::legs::{blend, Impedance, LegTarget};
+use proprio_gait::{BoundConfig, Leg, RecoverConfig};
+use proprio_model::motor::PdGains;
+use proprio_model::Vec2;
+
+/// Which pair bounds.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Pair {
+    Front,
+    Rear,
+}
+
+impl Pair {
+    pub fn contains(self, leg: Leg) -> bool {
+        (leg.index() < 2) == (self == Pair::Front)
+    }
+}
+
+/// A phase of the bound.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum BoundPhase {
+    Gather,
+    Push,
+    Retract,
+    Swing,
+    Extend,
+    Settle,
+    Done,
+}
+
+/// Phase boundaries of a bound, s from its start.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Timeline {
+    pub push: f64,
+    pub retract: f64,
+    pub swing: f64,
+    pub extend: f64,
+    pub settle: f64,
+    pub done: f64,
+}
+
+impl Timeline {
+    pub fn of(c: &BoundConfig) -> Self {
+        let push = c.gather_ms * 1e-3;
+        let retract = push + c.push_ms * 1e-3;
+        let swing = retract + c.retract_ms * 1e-3;
+        let extend = swing + c.swing_ms * 1e-3;
+        let settle = extend + c.extend_ms * 1e-3;
+        let done = settle + c.settle_ms * 1e-3;
+        Self { push, retract, swing, extend, settle, done }
+    }
+
+    pub fn phase(&self, t: f64) -> BoundPhase {
+        match t {
+            t if t < self.push => BoundPhase::Gather,
+            t if t < self.retract => BoundPhase::Push,
+            t if t < self.swing => BoundPhase::Retract,
+            t if t < self.extend => BoundPhase::Swing,
+            t if t < self.settle => BoundPhase::Extend,
+            t if t < self.done => BoundPhase::Settle,
+            _ => BoundPhase::Done,
+        }
+    }
+
+    /// Expected flight of the bounding legs: after the push until touchdown.
+    pub fn in_flight(&self, t: f64) -> bool {
+        (self.retract..self.settle).contains(&t)
+    }
+
+    /// Expected touchdown, s from the bound's start.
+    pub fn touchdown(&self) -> f64 {
+        self.settle
+    }
+}
+
+/// A recovery in progress on one leg.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Recovery {
+    leg: Leg,
+    /// Bound time it started, s.
+    start: f64,
+    /// The leg's target when it started.
+    from: Vec2,
+}
+
+/// One bound of one pair.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Bound {
+    pub pair: Pair,
+    config: BoundConfig,
+    recover: RecoverConfig,
+    timeline: Timeline,
+    /// Every leg's target when the bound started (gather blends from these).
+    from: [Vec2; 4],
+    /// The bounding legs' stance depth, latched when the settle starts: where the toe stands
+    /// then (a tread met before the full extension) plus `settle_preload`, at most
+    /// `land_depth`, so that a landing on a tread higher than expected is not a kick.
+    settle_depth: [Option<f64>; 4],
+    recovery: Option<Recovery>,
+}
+
+impl Bound {
+    pub fn new(pair: Pair, config: BoundConfig, recover: RecoverConfig, from: [Vec2; 4]) -> Self {
+        Self {
+            pair,
+            config,
+            recover,
+            timeline: Timeline::of(&config),
+            from,
+            settle_depth: [None; 4],
+            recovery: None,
+        }
+    }
+
+    pub fn timeline(&self) -> &Timeline {
+        &self.timeline
+    }
+
+    /// Watches the toes (level frame, measured) at bound time `t`: latches each bounding leg's
+    /// stance depth when its settle starts.
+    pub fn observe(&mut self, t: f64, toes: &[Vec2; 4]) {
+        let settling = t >= self.timeline.settle;
+        for leg in Leg::ALL {
+            let l = leg.index();
+            let recovering = self.recovery.is_some_and(|r| r.leg == leg);
+            if settling && self.pair.contains(leg) && !recovering && self.settle_depth[l].is_none()
+            {
+                let depth = (-toes[l].y + self.config.settle_preload).min(self.config.land_depth);
+                self.settle_depth[l] = Some(depth);
+            }
+        }
+    }
+
+    /// The recovering leg, if any.
+    pub fn recovering(&self) -> Option<Leg> {
+        self.recovery.map(|r| r.leg)
+    }
+
+    /// When the recovery's step onto the obstacle ends, s of bound time.
+    fn recovery_end(&self, r: &Recovery) -> f64 {
+        let c = &self.recover;
+        r.start + (c.retract_ms + c.swing_ms + c.extend_ms) * 1e-3
+    }
+
+    /// The bound is over (a recovery extends it until its step is done and settled).
+    pub fn done(&self, t: f64) -> bool {
+        let end = match &self.recovery {
+            Some(r) => {
+                (self.recovery_end(r) + self.config.settle_ms * 1e-3).max(self.timeline.done)
+            }
+            None => self.timeline.done,
+        };
+        t >= end
+    }
+
+    /// An obstacle on `leg` at bound time `t`: start its recovery if it is a swinging leg of
+    /// this bound and none is under way. Returns whether it started.
+    pub fn obstacle(&mut self, leg: Leg, t: f64, current: Vec2) -> bool {
+        if self.recovery.is_some() || !self.pair.contains(leg) || !self.timeline.in_flight(t) {
+            return false;
+        }
+        self.recovery = Some(Recovery { leg, start: t, from: current });
+        true
+    }
+
+    /// Expected flight of `leg` at `t`, and the touchdown it expects (bound time).
+    pub fn expectation(&self, leg: Leg, t: f64) -> (bool, Option<f64>) {
+        if !self.pair.contains(leg) {
+            return (false, None);
+        }
+        match &self.recovery {
+            Some(r) if r.leg == leg => {
+                let end = self.recovery_end(r);
+                (t < end, Some(end))
+            }
+            _ => (self.timeline.in_flight(t), Some(self.timeline.touchdown())),
+        }
+    }
+
+    /// The target of `leg` at bound time `t`; `deeper` m is added to the depth of the
+    /// supporting pair's targets (the posture correction; the bounding pair goes where its
+    /// bound takes it).
+    pub fn target(&self, leg: Leg, t: f64, deeper: f64) -> LegTarget {
+        let mut target = self.target_at(leg, t);
+        if !self.pair.contains(leg) {
+            target.toe.y -= deeper;
+        }
+        target
+    }
+
+    fn target_at(&self, leg: Leg, t: f64) -> LegTarget {
+        let c = &self.config;
+        let tl = &self.timeline;
+        let gains = PdGains { kp: c.kp, kd: c.kd };
+        let start = Vec2::new(c.start_x, -c.start_depth);
+        let l = leg.index();
+        if !self.pair.contains(leg) {
+            // Supporting pair: down where it stood (moving it would drag its toes off a tread),
+            // pushing for normal force once gathered; lifted when the other diagonal recovers.
+            let mut toe = Vec2::new(self.from[l].x, -c.start_depth);
+            if let Some(r) = &self.recovery {
+                if other_diagonal(r.leg, leg) {
+                    toe.y -= self.recover.lift * ((t - r.start) / 0.05).clamp(0.0, 1.0);
+                }
+            }
+            let toe = blend(self.from[l], toe, t / tl.push);
+            let impedance = self.stance(c.support_push);
+            return LegTarget { toe, gains, extend_pwm: 0.0, free_x: false, impedance };
+        }
+        if let Some(r) = self.recovery.filter(|r| r.leg == leg) {
+            return self.recovery_target(&r, t, gains);
+        }
+        let retracted = Vec2::new(c.start_x, -c.retract_length);
+        let swing = Vec2::new(c.swing_x, -c.swing_depth);
+        let land = Vec2::new(c.land_x, -c.land_depth);
+        let (toe, extend_pwm) = match tl.phase(t) {
+            BoundPhase::Gather => (blend(self.from[l], start, t / tl.push), 0.0),
+            BoundPhase::Push => (Vec2::new(c.start_x, -c.push_length), c.push_pwm),
+            BoundPhase::Retract => (retracted, 0.0),
+            BoundPhase::Swing => {
+                (blend(retracted, swing, (t - tl.swing) / (tl.extend - tl.swing)), 0.0)
+            }
+            BoundPhase::Extend => {
+                (blend(swing, land, (t - tl.extend) / (tl.settle - tl.extend)), 0.0)
+            }
+            BoundPhase::Settle | BoundPhase::Done => {
+                let depth = self.settle_depth[l].unwrap_or(c.land_depth);
+                let land = Vec2::new(c.land_x, -depth);
+                return LegTarget { impedance: self.stance(0.0), ..LegTarget::at(land, gains) };
+            }
+        };
+        LegTarget { toe, gains, extend_pwm, free_x: false, impedance: None }
+    }
+
+    /// The stance spring-damper with `push` N of extra normal force.
+    fn stance(&self, push: f64) -> Option<Impedance> {
+        let c = &self.config;
+        Some(Impedance { kx: c.stance_kx, kz: c.stance_kz, dx: c.stance_dx, dz: c.stance_dz, push })
+    }
+
+    fn recovery_target(&self, r: &Recovery, t: f64, gains: PdGains) -> LegTarget {
+        let c = &self.recover;
+        let t = t - r.start;
+        let (t1, t2, t3) = (
+            c.retract_ms * 1e-3,
+            (c.retract_ms + c.swing_ms) * 1e-3,
+            (c.retract_ms + c.swing_ms + c.extend_ms) * 1e-3,
+        );
+        let retracted = Vec2::new(r.from.x, -c.retract_length);
+        let swing = Vec2::new(c.swing_x, -c.swing_depth);
+        let land = Vec2::new(c.land_x, -c.land_depth);
+        let toe = if t < t1 {
+            blend(r.from, retracted, t / t1)
+        } else if t < t2 {
+            blend(retracted, swing, (t - t1) / (t2 - t1))
+        } else if t < t3 {
+            blend(swing, land, (t - t2) / (t3 - t2))
+        } else {
+            return LegTarget { impedance: self.stance(0.0), ..LegTarget::at(land, gains) };
+        };
+        LegTarget::at(toe, gains)
+    }
+}
+
+/// True if `leg` is on the other diagonal from `hit` (FL+RR and FR+RL are the diagonals).
+fn other_diagonal(hit: Leg, leg: Leg) -> bool {
+    (hit.trot_offset() - leg.trot_offset()).abs() > 0.25
+}

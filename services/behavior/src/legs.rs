@@ -1,0 +1,152 @@
+//! Leg-level control: a toe target in the level hip frame turned into motor-angle targets by
+//! the model's inverse kinematics and tracked with PD (paper eq. 5), plus open-loop extension
+//! PWM scaled to the supply (paper III.B, and its failure: bounds shrank as the battery sagged).
+
+use proprio_model::motor::{pd, PdGains};
+use proprio_model::{inverse_kinematics, LegKinematics, LegParams, Mat2, Vec2};
+
+/// Toe lengths the targets are kept within, m: a little inside the five-bar's 0.1–0.3 so that
+/// the inverse kinematics is never at its singular ends.
+pub const REACH: (f64, f64) = (0.102, 0.298);
+
+/// What one leg is told for one cycle.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LegTarget {
+    /// Toe target in the level hip frame (x forward, z up), m.
+    pub toe: Vec2,
+    pub gains: PdGains,
+    /// Open-loop extension PWM per motor at the nominal supply (positive pushes the toe away
+    /// from the hip).
+    pub extend_pwm: f64,
+    /// Horizontally free: the target's x is replaced by the toe's measured x, so that a stance
+    /// leg holds the body's height without resisting its travel over the toe.
+    pub free_x: bool,
+    /// Stance by force instead of PD (see [`Impedance`]); `gains` and `extend_pwm` are then
+    /// unused.
+    pub impedance: Option<Impedance>,
+}
+
+/// A stance leg as a spring-damper on the toe in the level hip frame: the virtual force
+/// `F = K·(p_target − p) − D·ṗ + (0, −push)` on the toe, applied as motor torques `τ = Jᵀ F`
+/// (MODEL.md) and turned into PWM through the motor model (eqs. 2–3). Unlike joint PD, a
+/// horizontally soft spring (small `kx`) holds the body's height with a vertical force
+/// wherever the toe stands, so that a leg planted ahead of its hip does not shove the body back.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Impedance {
+    /// Stiffness, N/m, and damping, N·s/m, along level x and z.
+    pub kx: f64,
+    pub kz: f64,
+    pub dx: f64,
+    pub dz: f64,
+    /// Extra downward push of the toe, N (the paper's open-loop normal force). The PWM for it
+    /// is computed at the measured supply, so it does not shrink as the battery sags.
+    pub push: f64,
+}
+
+impl LegTarget {
+    /// A target tracked in both directions, without open-loop PWM.
+    pub fn at(toe: Vec2, gains: PdGains) -> Self {
+        Self { toe, gains, extend_pwm: 0.0, free_x: false, impedance: None }
+    }
+}
+
+/// The toe point `p` of the level hip frame in the leg frame of a body pitched `pitch` (nose-up
+/// positive): `Rᵀ(pitch)·p`.
+pub fn level_to_leg(p: Vec2, pitch: f64) -> Vec2 {
+    let (s, c) = pitch.sin_cos();
+    Mat2::new(c, s, -s, c) * p
+}
+
+/// The leg-frame point `p` in the level hip frame.
+pub fn leg_to_level(p: Vec2, pitch: f64) -> Vec2 {
+    let (s, c) = pitch.sin_cos();
+    Mat2::new(c, -s, s, c) * p
+}
+
+/// `p` with its length clamped into [`REACH`].
+pub fn within_reach(p: Vec2) -> Vec2 {
+    let r = p.norm();
+    if r < 1e-9 {
+        return Vec2::new(0.0, -REACH.0);
+    }
+    p * (r.clamp(REACH.0, REACH.1) / r)
+}
+
+/// PWM for one leg: PD towards the target's motor angles plus the open-loop extension scaled
+/// by `supply_scale` (nominal / measured supply). Also returns the motor-angle target and the
+/// toe target used (level frame, after [`LegTarget::free_x`]).
+pub fn leg_pwm(
+    params: &LegParams,
+    target: &LegTarget,
+    pitch: f64,
+    supply: Supply,
+    theta: Vec2,
+    dtheta: Vec2,
+) -> (Vec2, Vec2, Vec2) {
+    let k = LegKinematics::new(params, theta);
+    let mut level = target.toe;
+    if target.free_x {
+        level.x = leg_to_level(k.toe, pitch).x;
+    }
+    let toe = within_reach(level_to_leg(level, pitch));
+    // Within reach by construction; should the solve still fail, hold the angles.
+    let theta_d = inverse_kinematics(params, toe).unwrap_or(theta);
+    let u = match &target.impedance {
+        None => {
+            let mut u = pd(target.gains, theta_d, theta, dtheta);
+            // Extension is ψ = (θ0 − θ1)/2 decreasing: θ0 down, θ1 up.
+            let ff = target.extend_pwm * supply.scale;
+            u[0] -= ff;
+            u[1] += ff;
+            u
+        }
+        Some(imp) => {
+            let j = k.jacobian();
+            let p = leg_to_level(k.toe, pitch);
+            let v = leg_to_level(j * dtheta, pitch);
+            let f_level = Vec2::new(
+                imp.kx * (level.x - p.x) - imp.dx * v.x,
+                imp.kz * (level.y - p.y) - imp.dz * v.y - imp.push,
+            );
+            let tau = j.transpose() * level_to_leg(f_level, pitch);
+            // Eqs. 2–3 solved for PWM: τ = Kt·(0.95·V·PWM − Kt·θ̇)/R.
+            let v_eff = 0.95 * supply.measured.max(1.0);
+            tau.zip_map(&dtheta, |t, w| (t * params.r / params.kt + params.kt * w) / v_eff)
+        }
+    };
+    (u.map(|x| x.clamp(-1.0, 1.0)), theta_d, level)
+}
+
+/// The supply as the open-loop terms see it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Supply {
+    /// Measured supply, V.
+    pub measured: f64,
+    /// Nominal over measured: the factor on open-loop PWM.
+    pub scale: f64,
+}
+
+/// Linear blend from `a` to `b`, `s` clamped to [0, 1].
+pub fn blend(a: Vec2, b: Vec2, s: f64) -> Vec2 {
+    a + (b - a) * s.clamp(0.0, 1.0)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn level_and_leg_frames_are_inverse_rotations() {
+        let p = Vec2::new(0.05, -0.2);
+        let q = level_to_leg(p, 0.4);
+        assert!((leg_to_level(q, 0.4) - p).norm() < 1e-15);
+        // Nose up: a point straight below the hip lies behind it in the leg frame.
+        assert!(level_to_leg(Vec2::new(0.0, -0.2), 0.3).x < 0.0);
+    }
+
+    #[test]
+    fn reach_is_clamped() {
+        assert!((within_reach(Vec2::new(0.0, -0.5)).norm() - REACH.1).abs() < 1e-12);
+        assert!((within_reach(Vec2::new(0.01, 0.0)).norm() - REACH.0).abs() < 1e-12);
+    }
+}

@@ -1,0 +1,384 @@
+//! The mode state machine (see the crate docs) and the status it publishes.
+
+use crate::bound::{Bound, Pair};
+use crate::legs::{leg_pwm, leg_to_level, LegTarget, Supply};
+use proprio_bus::{
+    observer::NO_TOUCHDOWN, BehaviorStatus, Command, DetectionKind, GaitId, Mode, Residuals, State,
+};
+use proprio_config::RobotConfig;
+use proprio_gait::{ClimbConfig, GaitConfig, GaitError, Leg, RampError, SpeedRamp, Trot};
+use proprio_model::{LegKinematics, LegParams, Vec2};
+use proprio_wire::Status;
+
+/// What the behavior is asked to do.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Task {
+    /// Trot to the stairs and climb them (paper III).
+    Climb,
+    /// Body held in the air, legs tracing the ground trot's triangle while the speed ramps
+    /// linearly from `from_strides_per_s` to `to_strides_per_s` over `ramp_s` (paper II.B:
+    /// the identification data).
+    FreeSwingRamp { from_strides_per_s: f64, to_strides_per_s: f64, ramp_s: f64 },
+}
+
+/// A mode change and why (traced at info level by the shell).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ModeChange {
+    /// Behavior time of the change, s since its first state.
+    pub t_s: f64,
+    pub from: Mode,
+    pub to: Mode,
+    pub reason: &'static str,
+    /// The leg whose detection caused it, if one did.
+    pub leg: Option<Leg>,
+}
+
+/// What one control cycle produced.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Output {
+    pub command: Command,
+    /// Numbered like the command (`status.seq == command.seq`), for the observer's pairing.
+    pub status: BehaviorStatus,
+    pub change: Option<ModeChange>,
+}
+
+/// Why a behavior could not be built.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum BehaviorError {
+    #[error("gait: {0}")]
+    Gait(#[from] GaitError),
+    #[error("task: {0}")]
+    Ramp(#[from] RampError),
+}
+
+/// The behavior's state machine.
+#[derive(Debug, Clone)]
+pub struct Behavior {
+    params: LegParams,
+    climb: ClimbConfig,
+    ground: Trot,
+    tread: Trot,
+    /// The free-swing ramp, for [`Task::FreeSwingRamp`].
+    ramp: Option<SpeedRamp>,
+    mode: Mode,
+    /// Board time of the first state, µs.
+    t0_us: Option<u64>,
+    /// Behavior time the current mode (and its gait clock) started, s.
+    mode_start: f64,
+    bound: Option<Bound>,
+    /// Each leg's last toe target, level hip frame: where the next gait blends from.
+    last_toe: [Vec2; 4],
+    /// Each toe's target when the last bound ended (level frame): the tread trot blends from it.
+    bound_end: [Vec2; 4],
+    /// Posture correction, m: how much deeper the rear toes and shallower the front toes stand
+    /// (low-passed), to keep the pitch below `climb.pitch_max_deg` on the stairs.
+    posture: f64,
+    /// Stair detections of the front and rear pair in this tread trot: count and time of the
+    /// last.
+    confirmations: [(u32, f64); 2],
+    /// Detections seen so far (the observer's running count).
+    detections_seen: u64,
+    seq: u64,
+    armed_seen: bool,
+    bounds_done: u32,
+    pending: Option<ModeChange>,
+}
+
+impl Behavior {
+    /// The behavior for `robot` (its nominal leg gives the inverse kinematics) with the gaits of
+    /// `gait`.
+    pub fn new(robot: &RobotConfig, gait: &GaitConfig, task: Task) -> Result<Self, BehaviorError> {
+        let params = robot.leg_params();
+        let stand = Vec2::new(0.0, -gait.climb.stand_depth);
+        let ground = Trot::ground(gait, &params)?;
+        let ramp = match task {
+            Task::Climb => None,
+            Task::FreeSwingRamp { from_strides_per_s, to_strides_per_s, ramp_s } => {
+                Some(SpeedRamp::new(&ground, from_strides_per_s, to_strides_per_s, ramp_s)?)
+            }
+        };
+        Ok(Self {
+            params,
+            climb: gait.climb,
+            ground,
+            tread: Trot::tread(gait, &params)?,
+            ramp,
+            mode: Mode::Stand,
+            t0_us: None,
+            mode_start: 0.0,
+            bound: None,
+            last_toe: [stand; 4],
+            posture: 0.0,
+            bound_end: [stand; 4],
+            confirmations: [(0, f64::NEG_INFINITY); 2],
+            detections_seen: 0,
+            seq: 0,
+            armed_seen: false,
+            bounds_done: 0,
+            pending: None,
+        })
+    }
+
+    /// The current mode.
+    pub fn mode(&self) -> Mode {
+        self.mode
+    }
+
+    /// Bound cycles (front and rear) completed.
+    pub fn bounds_done(&self) -> u32 {
+        self.bounds_done
+    }
+
+    fn change(&mut self, t: f64, to: Mode, reason: &'static str, leg: Option<Leg>) {
+        self.pending = Some(ModeChange { t_s: t, from: self.mode, to, reason, leg });
+        self.mode = to;
+        self.mode_start = t;
+    }
+
+    /// One control cycle: the command computed from `state` at host time `now_ns`, using the
+    /// newest `residuals` the observer published (from an earlier state).
+    pub fn step(&mut self, state: &State, residuals: &Residuals, now_ns: u64) -> Output {
+        let board = Status(state.board_status);
+        if board.contains(Status::ARMED) && !board.contains(Status::WATCHDOG_TIMEOUT) {
+            self.armed_seen = true;
+        }
+        let t0 = *self.t0_us.get_or_insert(state.board_time_us);
+        let t = state.board_time_us.saturating_sub(t0) as f64 * 1e-6;
+        let pitch = state.imu_orientation[1];
+        let detection = (residuals.detections_total > self.detections_seen)
+            .then_some(residuals.detection)
+            .filter(|d| d.t_s.is_finite());
+        self.detections_seen = self.detections_seen.max(residuals.detections_total);
+        self.transitions(t, pitch, detection);
+        self.update_posture(pitch);
+
+        self.seq += 1;
+        let mut status = BehaviorStatus {
+            seq: self.seq,
+            time_ns: now_ns,
+            supply_v: state.supply_v,
+            mode: self.mode.code(),
+            expect_touchdown_s: [NO_TOUCHDOWN; 4],
+            ..BehaviorStatus::default()
+        };
+        let mut command = Command {
+            seq: self.seq,
+            pwm: [0.0; 8],
+            arm: 1,
+            rearm: u8::from(!self.armed_seen),
+            state_seq: state.seq,
+            computed_ns: now_ns,
+        };
+        let supply = Supply {
+            measured: state.supply_v,
+            scale: if state.supply_v > 1.0 {
+                self.climb.nominal_supply_v / state.supply_v
+            } else {
+                1.0
+            },
+        };
+        let gait_t = t - self.mode_start;
+        status.gait_time_s = gait_t;
+        if let Some(bound) = &mut self.bound {
+            let toes: [Vec2; 4] = std::array::from_fn(|l| {
+                let th = Vec2::new(state.theta[2 * l], state.theta[2 * l + 1]);
+                leg_to_level(LegKinematics::new(&self.params, th).toe, pitch)
+            });
+            bound.observe(gait_t, &toes);
+        }
+        for leg in Leg::ALL {
+            let target = self.target(leg, gait_t, pitch, &mut status);
+            let l = leg.index();
+            let m = 2 * l..2 * l + 2;
+            let theta = Vec2::new(state.theta[2 * l], state.theta[2 * l + 1]);
+            let dtheta = Vec2::new(state.dtheta[2 * l], state.dtheta[2 * l + 1]);
+            let (u, theta_d, toe) = leg_pwm(&self.params, &target, pitch, supply, theta, dtheta);
+            command.pwm[m.clone()].copy_from_slice(u.as_slice());
+            status.target_theta[m].copy_from_slice(theta_d.as_slice());
+            status.kp = target.gains.kp;
+            status.kd = target.gains.kd;
+            self.last_toe[l] = toe;
+        }
+        Output { command, status, change: self.pending.take() }
+    }
+
+    /// The mode transitions at behavior time `t`.
+    fn transitions(&mut self, t: f64, pitch: f64, detection: Option<proprio_bus::Detection>) {
+        let c = self.climb;
+        let gait_t = t - self.mode_start;
+        let det = detection.and_then(|d| {
+            Some((DetectionKind::from_code(d.kind)?, Leg::from_index(d.leg.into())?))
+        });
+        match self.mode {
+            Mode::Stand if gait_t >= c.stand_ms * 1e-3 => {
+                self.change(t, Mode::Trot, "stood", None);
+            }
+            Mode::Trot if self.ramp.is_some() => {}
+            Mode::Trot => {
+                if let Some((DetectionKind::Stair, leg)) = det {
+                    if leg.index() < 2 {
+                        self.start_bound(t, Pair::Front, "stair contact", Some(leg));
+                    }
+                }
+            }
+            Mode::BoundFront | Mode::BoundRear | Mode::Recover => {
+                let Some(mut bound) = self.bound else { return };
+                if let Some((DetectionKind::Obstacle, leg)) = det {
+                    let current = self.last_toe[leg.index()];
+                    if bound.obstacle(leg, gait_t, current) {
+                        self.bound = Some(bound);
+                        // The bound's clock goes on: the mode changes, not the gait time.
+                        let start = self.mode_start;
+                        self.change(t, Mode::Recover, "obstacle", Some(leg));
+                        self.mode_start = start;
+                        return;
+                    }
+                }
+                if bound.done(gait_t) {
+                    match bound.pair {
+                        Pair::Front => {
+                            self.end_bound();
+                            self.change(t, Mode::TreadTrot, "front pair up", None);
+                        }
+                        Pair::Rear => {
+                            self.bounds_done += 1;
+                            self.end_bound();
+                            if pitch.abs() < c.level_pitch_deg.to_radians() {
+                                self.change(t, Mode::Exit, "pitch level after a bound cycle", None);
+                            } else {
+                                self.change(t, Mode::TreadTrot, "rear pair up", None);
+                            }
+                        }
+                    }
+                }
+            }
+            Mode::TreadTrot => {
+                // A riser met by either pair lines the robot up for that pair's bound: the
+                // front pair meets the next riser, or the rear pair the one the front already
+                // climbed (the hips are about 1.5 treads apart). A tread met early looks much
+                // like a riser in one swing; a riser is met again in the next swings, so a
+                // pair's contact counts once `tread_confirmations` of them came within 1.5
+                // periods of each other.
+                let min_done = gait_t >= c.tread_trot_min_ms * 1e-3;
+                match det {
+                    Some((DetectionKind::Stair, leg)) if min_done => {
+                        let pair = if leg.index() < 2 { Pair::Front } else { Pair::Rear };
+                        let p = usize::from(pair == Pair::Rear);
+                        let window = 1.5 * self.tread.period_s();
+                        let (n, last) = self.confirmations[p];
+                        let n = if t - last <= window { n + 1 } else { 1 };
+                        self.confirmations[p] = (n, t);
+                        if n >= c.tread_confirmations {
+                            self.start_bound(t, pair, "stair contact", Some(leg));
+                        }
+                    }
+                    _ if gait_t >= c.tread_trot_max_ms * 1e-3 => {
+                        self.start_bound(t, Pair::Front, "tread trot time", None);
+                    }
+                    _ => {}
+                }
+            }
+            Mode::Exit if gait_t >= c.exit_cycles * self.ground.period_s() => {
+                self.change(t, Mode::Done, "exit distance trotted", None);
+            }
+            _ => {}
+        }
+    }
+
+    fn end_bound(&mut self) {
+        self.bound = None;
+        self.bound_end = self.last_toe;
+    }
+
+    /// The pitch limiter (beyond the paper, whose robot could only be tuned open loop): on the
+    /// stairs, a pitch above `pitch_max_deg` shortens the front legs and lengthens the rear
+    /// ones by `posture_gain` m per rad over it, at most `posture_max` m, low-passed with
+    /// `posture_tau_ms`. The front pair climbs a tread before the rear pair reaches its riser
+    /// (the hips are 1.5 treads apart), which alone would pitch the body up to 45°.
+    fn update_posture(&mut self, pitch: f64) {
+        let c = &self.climb;
+        let on_stairs = matches!(
+            self.mode,
+            Mode::BoundFront | Mode::BoundRear | Mode::Recover | Mode::TreadTrot
+        );
+        let over = (pitch - c.pitch_max_deg.to_radians()).max(0.0);
+        let goal = if on_stairs { (c.posture_gain * over).min(c.posture_max) } else { 0.0 };
+        let a = (1e-3 / (c.posture_tau_ms * 1e-3).max(1e-3)).min(1.0);
+        self.posture += a * (goal - self.posture);
+    }
+
+    /// The posture correction of `leg`: deeper for the rear pair, shallower for the front;
+    /// on the stairs the rear pair also stands `rear_deeper` deeper all along, so that the
+    /// back of the body clears the riser its legs are about to climb.
+    fn deeper(&self, leg: Leg) -> f64 {
+        if leg.index() < 2 {
+            -self.posture
+        } else {
+            self.posture + self.climb.rear_deeper
+        }
+    }
+
+    fn start_bound(&mut self, t: f64, pair: Pair, reason: &'static str, leg: Option<Leg>) {
+        let (config, mode) = match pair {
+            Pair::Front => (self.climb.bound_front, Mode::BoundFront),
+            Pair::Rear => (self.climb.bound_rear, Mode::BoundRear),
+        };
+        self.bound = Some(Bound::new(pair, config, self.climb.recover, self.last_toe));
+        self.confirmations = [(0, f64::NEG_INFINITY); 2];
+        self.change(t, mode, reason, leg);
+    }
+
+    /// The target of `leg` at gait time `t`, filling its part of `status`.
+    fn target(&self, leg: Leg, t: f64, pitch: f64, status: &mut BehaviorStatus) -> LegTarget {
+        let l = leg.index();
+        let stand = LegTarget::at(Vec2::new(0.0, -self.climb.stand_depth), self.ground.gains());
+        let trot = |trot: &Trot, gait: GaitId, status: &mut BehaviorStatus| {
+            let phase = trot.phase(leg, t);
+            status.gait = gait.code();
+            status.phase[l] = phase;
+            status.in_expected_flight[l] = u8::from(trot.in_expected_flight(phase));
+            let period = trot.period_s();
+            let flight = trot.flight_window();
+            let cycle = (t / period + leg.trot_offset() - phase).round();
+            let swing = if phase < flight.start { cycle - 1.0 } else { cycle };
+            status.expect_touchdown_s[l] = (swing + flight.end - leg.trot_offset()) * period;
+            // The ground trot runs in the leg frame; the tread trot in the level frame, so that
+            // its triangle stays level with the treads whatever the body's pitch (the paper's
+            // triangle rotated to the stairs' slope). The observer compares each in its frame.
+            let toe = trot.toe_at_phase(phase);
+            let toe = if gait == GaitId::GroundTrot { leg_to_level(toe, pitch) } else { toe };
+            let mut target = LegTarget::at(toe, trot.gains());
+            if gait == GaitId::TreadTrot {
+                target.toe.y -= self.deeper(leg);
+                // From where the bound left the toe onto the triangle.
+                let s = t / (self.climb.tread_trot_blend_ms * 1e-3).max(1e-3);
+                target.toe = crate::legs::blend(self.bound_end[l], target.toe, s);
+            }
+            target
+        };
+        match self.mode {
+            Mode::Stand | Mode::Done => {
+                status.gait = GaitId::None.code();
+                stand
+            }
+            Mode::Trot if self.ramp.is_some() => {
+                // The identification swing: no gait the observer has a reference of.
+                let Some(ramp) = &self.ramp else { return stand };
+                status.gait = GaitId::None.code();
+                status.phase[l] = ramp.phase(leg, t);
+                LegTarget::at(leg_to_level(ramp.target_toe(leg, t), pitch), ramp.gains())
+            }
+            Mode::Trot | Mode::Exit => trot(&self.ground, GaitId::GroundTrot, status),
+            Mode::TreadTrot => trot(&self.tread, GaitId::TreadTrot, status),
+            Mode::BoundFront | Mode::BoundRear | Mode::Recover => {
+                let Some(bound) = &self.bound else { return stand };
+                status.gait = GaitId::Bound.code();
+                let (flying, td) = bound.expectation(leg, t);
+                status.in_expected_flight[l] = u8::from(flying);
+                status.expect_touchdown_s[l] = td.unwrap_or(NO_TOUCHDOWN);
+                status.phase[l] = (t / bound.timeline().done).clamp(0.0, 1.0 - 1e-9);
+                bound.target(leg, t, self.deeper(leg))
+            }
+        }
+    }
+}

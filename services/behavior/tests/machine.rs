@@ -1,0 +1,180 @@
+//! The state machine on synthetic inputs: which detections move it, and the open-loop terms'
+//! supply scaling.
+
+use proprio_behavior::legs::{leg_pwm, LegTarget, Supply};
+use proprio_behavior::{Behavior, Task};
+use proprio_bus::{Detection, DetectionKind, GaitId, Mode, Residuals, State};
+use proprio_config::RobotConfig;
+use proprio_gait::{GaitConfig, Leg};
+use proprio_model::motor::PdGains;
+use proprio_model::{inverse_kinematics, Vec2};
+use std::path::PathBuf;
+
+fn config(name: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../config").join(name)
+}
+
+fn configs() -> (RobotConfig, GaitConfig) {
+    (
+        proprio_config::load(config("robot.toml")).unwrap(),
+        proprio_config::load(config("gait.toml")).unwrap(),
+    )
+}
+
+/// Legs standing at the stand depth, level, armed.
+fn state(robot: &RobotConfig, gait: &GaitConfig, ms: u64) -> State {
+    let th =
+        inverse_kinematics(&robot.leg_params(), Vec2::new(0.0, -gait.climb.stand_depth)).unwrap();
+    let mut s = State { seq: ms + 1, board_time_us: ms * 1000, supply_v: 16.0, ..State::default() };
+    for leg in 0..4 {
+        s.theta[2 * leg] = th[0];
+        s.theta[2 * leg + 1] = th[1];
+    }
+    s.board_status = proprio_wire::Status::ARMED.0;
+    s
+}
+
+fn detection(kind: DetectionKind, leg: Leg, total: u64, t: f64) -> Residuals {
+    Residuals {
+        detection: Detection {
+            t_s: t,
+            leg: leg.index() as u8,
+            kind: kind.code(),
+            ..Detection::default()
+        },
+        detections_total: total,
+        ..Residuals::default()
+    }
+}
+
+#[test]
+fn stands_then_trots_and_a_front_stair_contact_starts_the_front_bound() {
+    let (robot, gait) = configs();
+    let mut b = Behavior::new(&robot, &gait, Task::Climb).unwrap();
+    let none = Residuals::default();
+    let stand_ms = gait.climb.stand_ms as u64;
+    for ms in 0..stand_ms {
+        let out = b.step(&state(&robot, &gait, ms), &none, 0);
+        assert_eq!(out.status.mode(), Some(Mode::Stand));
+        assert_eq!((out.command.seq, out.command.state_seq), (out.status.seq, ms + 1));
+    }
+    let out = b.step(&state(&robot, &gait, stand_ms), &none, 0);
+    let change = out.change.expect("a mode change");
+    assert_eq!((change.from, change.to), (Mode::Stand, Mode::Trot));
+    assert_eq!(out.status.gait(), Some(GaitId::GroundTrot));
+    // A rear leg's "stair" does not start a bound; a touchdown neither.
+    let ms = stand_ms + 100;
+    let out = b.step(
+        &state(&robot, &gait, ms),
+        &detection(DetectionKind::Stair, Leg::RearLeft, 1, 0.6),
+        0,
+    );
+    assert!(out.change.is_none());
+    let out = b.step(
+        &state(&robot, &gait, ms + 1),
+        &detection(DetectionKind::Touchdown, Leg::FrontLeft, 2, 0.6),
+        0,
+    );
+    assert!(out.change.is_none());
+    let stair = detection(DetectionKind::Stair, Leg::FrontRight, 3, 0.7);
+    let out = b.step(&state(&robot, &gait, ms + 2), &stair, 0);
+    let change = out.change.expect("the stair starts the bound");
+    assert_eq!(
+        (change.to, change.leg, change.reason),
+        (Mode::BoundFront, Some(Leg::FrontRight), "stair contact")
+    );
+    assert_eq!(out.status.gait(), Some(GaitId::Bound));
+    // The same count again is not a new detection.
+    let out = b.step(&state(&robot, &gait, ms + 3), &stair, 0);
+    assert!(out.change.is_none());
+    assert_eq!(b.mode(), Mode::BoundFront);
+}
+
+#[test]
+fn an_obstacle_in_a_bound_swing_starts_the_recovery_of_that_leg_only() {
+    let (robot, gait) = configs();
+    let mut b = Behavior::new(&robot, &gait, Task::Climb).unwrap();
+    let stand_ms = gait.climb.stand_ms as u64;
+    let mut ms = 0;
+    while ms <= stand_ms {
+        b.step(&state(&robot, &gait, ms), &Residuals::default(), 0);
+        ms += 1;
+    }
+    b.step(&state(&robot, &gait, ms), &detection(DetectionKind::Stair, Leg::FrontLeft, 1, 0.0), 0);
+    let f = gait.climb.bound_front;
+    let swing_mid = (f.gather_ms + f.push_ms + f.retract_ms + 0.5 * f.swing_ms) as u64;
+    // An obstacle before the swing (during the gather) is not one: the leg is not in the air.
+    ms += 1;
+    let early = b.step(
+        &state(&robot, &gait, ms),
+        &detection(DetectionKind::Obstacle, Leg::FrontRight, 2, 0.0),
+        0,
+    );
+    assert!(early.change.is_none());
+    let start = ms;
+    let mut flight = None;
+    while ms < start + swing_mid {
+        ms += 1;
+        let out = b.step(
+            &state(&robot, &gait, ms),
+            &detection(DetectionKind::Obstacle, Leg::FrontRight, 2, 0.0),
+            0,
+        );
+        flight = Some(out.status.in_expected_flight);
+    }
+    assert_eq!(flight, Some([1, 1, 0, 0]), "the front pair swings, the rear supports");
+    let out = b.step(
+        &state(&robot, &gait, ms + 1),
+        &detection(DetectionKind::Obstacle, Leg::FrontRight, 3, 0.0),
+        0,
+    );
+    let change = out.change.expect("recovery");
+    assert_eq!(
+        (change.from, change.to, change.leg),
+        (Mode::BoundFront, Mode::Recover, Some(Leg::FrontRight))
+    );
+    // The recovering leg expects its touchdown later than its partner.
+    let td = out.status.expect_touchdown_s;
+    assert!(td[1] > td[0], "recovery touchdown {td:?}");
+    // The bound's clock goes on through the recovery.
+    assert!(out.status.gait_time_s > 0.1);
+}
+
+#[test]
+fn open_loop_push_is_scaled_by_nominal_over_measured_supply() {
+    let (robot, _) = configs();
+    let p = robot.leg_params();
+    let toe = Vec2::new(0.0, -0.2);
+    let theta = inverse_kinematics(&p, toe).unwrap();
+    let target = LegTarget { extend_pwm: 0.2, ..LegTarget::at(toe, PdGains { kp: 1.0, kd: 0.0 }) };
+    let at = |v: f64| {
+        leg_pwm(&p, &target, 0.0, Supply { measured: v, scale: 16.0 / v }, theta, Vec2::zeros()).0
+    };
+    let (nominal, sagged) = (at(16.0), at(14.0));
+    // On target only the open-loop term acts: extension is θ0 down, θ1 up.
+    assert!(nominal[0] < 0.0 && nominal[1] > 0.0);
+    assert!((nominal[1] - 0.2).abs() < 1e-9, "{nominal:?}");
+    assert!((sagged[1] - 0.2 * 16.0 / 14.0).abs() < 1e-9, "{sagged:?}");
+}
+
+#[test]
+fn free_swing_ramp_stands_then_swings_without_an_offline_gait() {
+    let (robot, gait) = configs();
+    let task = Task::FreeSwingRamp { from_strides_per_s: 1.0, to_strides_per_s: 2.5, ramp_s: 10.0 };
+    let mut b = Behavior::new(&robot, &gait, task).unwrap();
+    let mut targets = Vec::new();
+    for ms in 0..2000 {
+        let out = b.step(&state(&robot, &gait, ms), &Residuals::default(), 0);
+        if ms > 600 {
+            assert_eq!(
+                (out.status.mode(), out.status.gait()),
+                (Some(Mode::Trot), Some(GaitId::None))
+            );
+            targets.push(out.status.target_theta[0]);
+        }
+    }
+    let (lo, hi) = targets.iter().fold((f64::MAX, f64::MIN), |(a, b), &x| (a.min(x), b.max(x)));
+    assert!(hi - lo > 0.1, "the legs trace the triangle: θ0 target spans {lo}..{hi}");
+    let bad = Task::FreeSwingRamp { from_strides_per_s: -1.0, to_strides_per_s: 2.5, ramp_s: 10.0 };
+    assert!(Behavior::new(&robot, &gait, bad).is_err());
+}

@@ -1,0 +1,99 @@
+//! The runtime in one process: the behavior and the observer on every state, in the order the
+//! processes run them — the behavior computes the command from the state and the newest
+//! residuals (those of the previous state), then the observer takes the state with that
+//! command and the behavior's status and publishes the residuals the behavior sees next.
+
+use crate::controller::Controller;
+use proprio_behavior::{Behavior, BehaviorError, ModeChange, Task};
+use proprio_bus::{BehaviorStatus, Command, Detection, Residuals, State};
+use proprio_config::RobotConfig;
+use proprio_gait::GaitConfig;
+use proprio_observer::{Observer, ObserverConfig, ObserverError};
+
+/// Detections and mode changes [`Runtime`] makes room for at construction.
+pub const EVENTS_RESERVED: usize = 4096;
+
+/// Why a [`Runtime`] could not be built.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum RuntimeError {
+    #[error("behavior: {0}")]
+    Behavior(#[from] BehaviorError),
+    #[error("observer: {0}")]
+    Observer(#[from] ObserverError),
+}
+
+/// Behavior + observer: a [`Controller`] for the harness.
+#[derive(Debug)]
+pub struct Runtime {
+    behavior: Behavior,
+    observer: Observer,
+    residuals: Residuals,
+    status: BehaviorStatus,
+    detections: Vec<Detection>,
+    changes: Vec<ModeChange>,
+    published: u64,
+}
+
+impl Runtime {
+    pub fn new(
+        robot: &RobotConfig,
+        observer: &ObserverConfig,
+        gait: &GaitConfig,
+        task: Task,
+    ) -> Result<Self, RuntimeError> {
+        Ok(Self {
+            behavior: Behavior::new(robot, gait, task)?,
+            observer: Observer::new(robot, observer, gait)?,
+            residuals: Residuals::default(),
+            status: BehaviorStatus::default(),
+            detections: Vec::with_capacity(EVENTS_RESERVED),
+            changes: Vec::with_capacity(EVENTS_RESERVED),
+            published: 0,
+        })
+    }
+
+    pub fn behavior(&self) -> &Behavior {
+        &self.behavior
+    }
+
+    pub fn observer(&self) -> &Observer {
+        &self.observer
+    }
+
+    /// Residuals of the last state.
+    pub fn residuals(&self) -> &Residuals {
+        &self.residuals
+    }
+
+    /// The status published with the last command.
+    pub fn status(&self) -> &BehaviorStatus {
+        &self.status
+    }
+
+    /// Every detection so far, in order.
+    pub fn detections(&self) -> &[Detection] {
+        &self.detections
+    }
+
+    /// Every mode change so far, in order.
+    pub fn changes(&self) -> &[ModeChange] {
+        &self.changes
+    }
+}
+
+impl Controller for Runtime {
+    fn step(&mut self, state: &State, now_ns: u64) -> Command {
+        let out = self.behavior.step(state, &self.residuals, now_ns);
+        if let Some(c) = out.change {
+            self.changes.push(c);
+        }
+        let r = self.observer.step(state, &out.command.pwm, &out.status);
+        if r.detections_total > self.published {
+            self.published = r.detections_total;
+            self.detections.push(r.detection);
+        }
+        self.residuals = *r;
+        self.status = out.status;
+        out.command
+    }
+}
