@@ -24,11 +24,11 @@ mod experiment;
 mod hold;
 mod loopback;
 mod model_eval;
+mod plot_cmd;
 mod sim;
 mod summary;
-mod plot_cmd;
-mod sysid_cmd;
 mod supervise;
+mod sysid_cmd;
 mod trot;
 
 use clap::{Parser, Subcommand};
