@@ -81,6 +81,9 @@ pub struct Behavior {
     seq: u64,
     armed_seen: bool,
     bounds_done: u32,
+    /// Bounds of the front and the rear pair so far.
+    front_bounds: u32,
+    rear_bounds: u32,
     pending: Option<ModeChange>,
 }
 
@@ -115,6 +118,8 @@ impl Behavior {
             seq: 0,
             armed_seen: false,
             bounds_done: 0,
+            front_bounds: 0,
+            rear_bounds: 0,
             pending: None,
         })
     }
@@ -272,6 +277,14 @@ impl Behavior {
                             self.start_bound(t, pair, "stair contact", Some(leg));
                         }
                     }
+                    // No riser met for the whole tread trot and the body level: the top
+                    // (the rear pair's last bound may leave a little pitch that the trot on
+                    // the landing then evens out).
+                    _ if gait_t >= c.tread_trot_max_ms * 1e-3
+                        && pitch.abs() < c.level_pitch_deg.to_radians() =>
+                    {
+                        self.change(t, Mode::Exit, "no riser ahead and the pitch level", None);
+                    }
                     _ if gait_t >= c.tread_trot_max_ms * 1e-3 => {
                         self.start_bound(t, Pair::Front, "tread trot time", None);
                     }
@@ -308,13 +321,16 @@ impl Behavior {
     }
 
     /// The posture correction of `leg`: deeper for the rear pair, shallower for the front;
-    /// on the stairs the rear pair also stands `rear_deeper` deeper all along, so that the
-    /// back of the body clears the riser its legs are about to climb.
+    /// while the front pair is two treads ahead (it has bounded twice since the rear last
+    /// did), the rear pair also stands `rear_deeper` deeper, so that the back of the body
+    /// clears the riser its legs are about to climb.
     fn deeper(&self, leg: Leg) -> f64 {
         if leg.index() < 2 {
             -self.posture
-        } else {
+        } else if self.front_bounds >= self.rear_bounds + 2 {
             self.posture + self.climb.rear_deeper
+        } else {
+            self.posture
         }
     }
 
@@ -324,6 +340,10 @@ impl Behavior {
             Pair::Rear => (self.climb.bound_rear, Mode::BoundRear),
         };
         self.bound = Some(Bound::new(pair, config, self.climb.recover, self.last_toe));
+        match pair {
+            Pair::Front => self.front_bounds += 1,
+            Pair::Rear => self.rear_bounds += 1,
+        }
         self.confirmations = [(0, f64::NEG_INFINITY); 2];
         self.change(t, mode, reason, leg);
     }

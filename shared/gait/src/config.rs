@@ -314,8 +314,9 @@ pub struct ClimbConfig {
     pub posture_gain: f64,
     pub posture_max: f64,
     pub posture_tau_ms: f64,
-    /// On the stairs the rear toes stand this much deeper (tread trot and supporting), m, so
-    /// that the back of the pitched body clears the riser the rear legs are about to climb.
+    /// While the front pair is two treads ahead of the rear (tread trot and supporting), the
+    /// rear toes stand this much deeper, m, so that the back of the pitched body clears the
+    /// riser the rear legs are about to climb.
     pub rear_deeper: f64,
     /// Top reached (paper III.E): |pitch| below this after a bound cycle, degrees.
     pub level_pitch_deg: f64,
