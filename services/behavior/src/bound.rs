@@ -133,14 +133,15 @@ impl Bound {
     /// Watches the toes (level frame, measured) at bound time `t`: latches each bounding leg's
     /// stance depth when its settle starts.
     pub fn observe(&mut self, t: f64, toes: &[Vec2; 4]) {
-        let settling = t >= self.timeline.settle;
         for leg in Leg::ALL {
             let l = leg.index();
-            let recovering = self.recovery.is_some_and(|r| r.leg == leg);
-            if settling && self.pair.contains(leg) && !recovering && self.settle_depth[l].is_none()
-            {
-                let depth = (-toes[l].y + self.config.settle_preload).min(self.config.land_depth);
-                self.settle_depth[l] = Some(depth);
+            // A recovering leg settles when its step onto the obstacle is done.
+            let (settle_from, most) = match &self.recovery {
+                Some(r) if r.leg == leg => (self.recovery_end(r), self.recover.land_depth),
+                _ => (self.timeline.settle, self.config.land_depth),
+            };
+            if t >= settle_from && self.pair.contains(leg) && self.settle_depth[l].is_none() {
+                self.settle_depth[l] = Some((-toes[l].y + self.config.settle_preload).min(most));
             }
         }
     }
@@ -198,6 +199,12 @@ impl Bound {
         let mut target = self.target_at(leg, t);
         if !self.pair.contains(leg) {
             target.toe.y -= deeper;
+        }
+        // The recovering leg's partner is on the other diagonal too: it extends as well.
+        if let Some(r) = &self.recovery {
+            if r.leg.bound_partner() == leg && target.impedance.is_some() {
+                target.toe.y -= self.recover.lift * ((t - r.start) / 0.05).clamp(0.0, 1.0);
+            }
         }
         target
     }
@@ -270,6 +277,8 @@ impl Bound {
         } else if t < t3 {
             blend(swing, land, (t - t2) / (t3 - t2))
         } else {
+            let depth = self.settle_depth[r.leg.index()].unwrap_or(c.land_depth);
+            let land = Vec2::new(c.land_x, -depth);
             return LegTarget { impedance: self.stance(0.0), ..LegTarget::at(land, gains) };
         };
         LegTarget::at(toe, gains)
