@@ -63,28 +63,34 @@ fn thirty_seconds_of_flat_trot_see_no_stair_and_do_not_fall() {
     assert!(x > 2.0, "the trot should walk on: {x} m in 29.5 s");
 }
 
-/// Runs `scenario` until the front pair stands on tread 1 or `seconds` pass; returns the time
-/// both front toes first pressed tread 1.
-fn front_pair_onto_first_tread(
-    scenario: &Scenario,
-    seconds: u64,
-) -> (Harness<Runtime>, Option<f64>) {
+/// Runs `scenario` until the behavior is done, the robot falls or 60 s pass.
+fn climb(scenario: &Scenario) -> Harness<Runtime> {
     let mut h = harness(scenario);
-    for _ in 0..seconds * 1000 {
-        let s = h.step();
-        let toes = s.truth.toes;
-        if toes[0].kind == ContactKind::Tread(1) && toes[1].kind == ContactKind::Tread(1) {
-            let t = s.truth.time_s;
-            return (h, Some(t));
+    for _ in 0..60_000 {
+        h.step();
+        if h.world().fell().is_some() || h.controller().behavior().mode() == Mode::Done {
+            break;
         }
     }
-    (h, None)
+    h
+}
+
+fn stair_detections(h: &Harness<Runtime>) -> Vec<proprio_bus::Detection> {
+    h.controller()
+        .detections()
+        .iter()
+        .filter(|d| d.kind == DetectionKind::Stair.code())
+        .copied()
+        .collect()
 }
 
 #[test]
-fn first_stair_is_detected_in_the_riser_contact_cycle_and_the_front_pair_bounds_onto_it() {
+fn all_ten_stairs_are_climbed_and_the_first_is_detected_in_its_riser_contact_cycle() {
     let stairs = scenario("stairs");
-    let (h, on_tread) = front_pair_onto_first_tread(&stairs, 12);
+    let h = climb(&stairs);
+    assert!(h.world().fell().is_none(), "fell: {:?}", h.world().fell());
+    assert_eq!(h.world().stairs_climbed(), 10);
+    assert_eq!(h.controller().behavior().mode(), Mode::Done, "stood at the top");
     let truth_contact = h
         .world()
         .events()
@@ -94,15 +100,10 @@ fn first_stair_is_detected_in_the_riser_contact_cycle_and_the_front_pair_bounds_
         })
         .map(|e| e.time_s)
         .expect("a front toe meets the first riser");
-    let first_stair = h
-        .controller()
-        .detections()
-        .iter()
-        .find(|d| d.kind == DetectionKind::Stair.code())
-        .expect("the stair is detected");
-    assert!(first_stair.leg < 2, "a front leg meets the riser first: {first_stair:?}");
+    let first = stair_detections(&h)[0];
+    assert!(first.leg < 2, "a front leg meets the riser first: {first:?}");
     let period = 0.8;
-    let latency = first_stair.t_s - truth_contact;
+    let latency = first.t_s - truth_contact;
     assert!(
         (0.0..period).contains(&latency),
         "detected {latency} s after the first riser contact, not within its leg cycle"
@@ -110,19 +111,64 @@ fn first_stair_is_detected_in_the_riser_contact_cycle_and_the_front_pair_bounds_
     let changes = h.controller().changes();
     let bound = changes.iter().find(|c| c.to == Mode::BoundFront).expect("a front bound");
     assert_eq!((bound.from, bound.reason), (Mode::Trot, "stair contact"));
-    assert!(bound.t_s >= first_stair.t_s - 0.01);
-    assert!(on_tread.is_some(), "both front toes should stand on tread 1 after the bound");
-    assert!(h.world().fell().is_none());
+    // Both pairs bounded up every stair; the exit came after a level bound cycle or a level
+    // tread trot with no riser ahead.
+    let bounds = |m: Mode| changes.iter().filter(|c| c.to == m).count();
+    assert!(bounds(Mode::BoundFront) >= 10 && bounds(Mode::BoundRear) >= 10, "{changes:?}");
+    assert!(changes.iter().any(|c| c.to == Mode::Exit), "{changes:?}");
 }
 
 #[test]
-fn a_sagging_supply_still_bounds_the_front_pair_onto_the_tread() {
+fn a_battery_sagging_from_16_8_to_14_volts_still_climbs() {
     let mut stairs = scenario("stairs");
-    // 16.8 V falling towards 14.0 V: 14.5 V or so by the first bound.
+    // 16.8 V at the start, 14.0 V after 45 s: about where the climb ends.
     stairs.power.voltage = Some(16.8);
-    stairs.power.sag_v_per_s = 0.4;
-    let (h, on_tread) = front_pair_onto_first_tread(&stairs, 12);
-    assert!(h.world().output().supply_v < 15.0);
-    assert!(on_tread.is_some(), "the bound fell short on a sagging supply");
-    assert!(h.world().fell().is_none());
+    stairs.power.sag_v_per_s = 2.8 / 45.0;
+    let h = climb(&stairs);
+    assert!(h.world().output().supply_v < 14.5, "{} V", h.world().output().supply_v);
+    assert!(h.world().fell().is_none(), "fell: {:?}", h.world().fell());
+    assert_eq!(h.world().stairs_climbed(), 10);
+}
+
+#[test]
+fn the_brick_is_an_obstacle_on_the_right_leg_that_hit_it_and_the_robot_recovers() {
+    let obstacle = scenario("stairs-obstacle");
+    let mut h = harness(&obstacle);
+    let mut hit = None;
+    for _ in 0..60_000 {
+        let s = h.step();
+        if hit.is_none() {
+            hit = s.truth.events.as_slice().iter().find_map(|e| match e.event {
+                Event::ToeFirstContact { leg, kind: ContactKind::Obstacle(_) } => {
+                    Some((leg, e.time_s))
+                }
+                _ => None,
+            });
+        }
+        if h.world().fell().is_some() {
+            break;
+        }
+    }
+    let (leg, t_hit) = hit.expect("a toe meets the brick");
+    assert!(leg == 1 || leg == 3, "the brick lies on the right: leg {leg}");
+    let obstacles: Vec<_> = h
+        .controller()
+        .detections()
+        .iter()
+        .filter(|d| d.kind == DetectionKind::Obstacle.code())
+        .copied()
+        .collect();
+    assert!(!obstacles.is_empty(), "no obstacle detected");
+    assert!(obstacles.iter().all(|d| u8::from(d.leg) == leg), "{obstacles:?} (hit by leg {leg})");
+    let latency = obstacles[0].t_s - t_hit;
+    assert!((0.0..0.05).contains(&latency), "obstacle detected {latency} s after the hit");
+    let changes = h.controller().changes();
+    let recover = changes.iter().position(|c| c.to == Mode::Recover).expect("a recovery");
+    assert_eq!(changes[recover].leg.map(|l| l.index() as u8), Some(leg));
+    // The bound completes after the recovery and the climb goes on: a further bound starts
+    // after it, and the robot stands on the tread above the one it was on.
+    assert!(changes[recover + 1..]
+        .iter()
+        .any(|c| matches!(c.to, Mode::BoundFront | Mode::BoundRear)));
+    assert!(h.world().stairs_climbed() >= 2, "climbed {}", h.world().stairs_climbed());
 }
