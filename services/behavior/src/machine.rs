@@ -170,7 +170,11 @@ impl Behavior {
             seq: self.seq,
             pwm: [0.0; 8],
             arm: 1,
-            rearm: u8::from(!self.armed_seen),
+            // Until the board first reports itself armed, and whenever its watchdog has latched
+            // since: the latch means the commands stopped reaching the board (a stalled link or
+            // host), and this one is fresh. Stopping for good is the operator's (SIGINT stops
+            // the behavior, and the board's watchdog then holds the motors off).
+            rearm: u8::from(!self.armed_seen || board.contains(Status::WATCHDOG_TIMEOUT)),
             state_seq: state.seq,
             computed_ns: now_ns,
         };

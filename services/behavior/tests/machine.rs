@@ -178,3 +178,18 @@ fn free_swing_ramp_stands_then_swings_without_an_offline_gait() {
     let bad = Task::FreeSwingRamp { from_strides_per_s: -1.0, to_strides_per_s: 2.5, ramp_s: 10.0 };
     assert!(Behavior::new(&robot, &gait, bad).is_err());
 }
+
+#[test]
+fn rearms_until_armed_and_after_a_latched_watchdog() {
+    let (robot, gait) = configs();
+    let mut b = Behavior::new(&robot, &gait, Task::Climb).unwrap();
+    let mut s = state(&robot, &gait, 0);
+    s.board_status = 0;
+    assert_eq!(b.step(&s, &Residuals::default(), 0).command.rearm, 1, "not armed yet");
+    let s = state(&robot, &gait, 1);
+    assert_eq!(b.step(&s, &Residuals::default(), 0).command.rearm, 0, "armed");
+    let mut s = state(&robot, &gait, 2);
+    s.board_status = proprio_wire::Status::WATCHDOG_TIMEOUT.0;
+    let out = b.step(&s, &Residuals::default(), 0);
+    assert_eq!((out.command.rearm, out.command.arm), (1, 1), "the link stalled: re-arm");
+}
