@@ -159,7 +159,7 @@ fn the_brick_is_an_obstacle_on_the_right_leg_that_hit_it_and_the_robot_recovers(
         .copied()
         .collect();
     assert!(!obstacles.is_empty(), "no obstacle detected");
-    assert!(obstacles.iter().all(|d| u8::from(d.leg) == leg), "{obstacles:?} (hit by leg {leg})");
+    assert!(obstacles.iter().all(|d| d.leg == leg), "{obstacles:?} (hit by leg {leg})");
     let latency = obstacles[0].t_s - t_hit;
     assert!((0.0..0.05).contains(&latency), "obstacle detected {latency} s after the hit");
     let changes = h.controller().changes();
