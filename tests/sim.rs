@@ -9,6 +9,7 @@ use proprio_bus::{service_name, Topic};
 use serde_json::Value;
 use std::path::Path;
 use std::process::Output;
+use std::time::Duration;
 
 /// `proprio sim` with every config given explicitly (tests do not run in the repository root).
 fn sim(out: &Path, extra: &[&str]) -> Output {
@@ -252,4 +253,53 @@ fn a_failing_child_is_named_and_nothing_is_left_behind() {
     assert!(!out.status.success());
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(stderr.contains("/nonexistent/stairs.toml"), "{stderr}");
+}
+
+/// `proprio run` against a board on a pseudo-terminal (the simulated one, standing in for a
+/// real board): the services run, record and summarise without the board's truth.
+#[test]
+fn run_drives_a_board_on_a_port_and_records() {
+    let _slot = realtime_slot();
+    let dir = TempDir::new("run-port");
+    let mut cmd = proprio();
+    cmd.arg("fakeboard")
+        .arg("--robot")
+        .arg(config("robot.toml"))
+        .arg("--scenario")
+        .arg(flat())
+        .stdout(std::process::Stdio::piped());
+    let mut board = common::Proc::spawn("fakeboard", cmd);
+    let (pty, _stdout) = common::read_line_starting(board.take_stdout(), "PTY ");
+    let prefix = unique_prefix("run-port");
+    let out = proprio()
+        .args(["run", "--port", &pty, "--seconds", "3", "--prefix", &prefix])
+        .arg("--out")
+        .arg(&dir.0)
+        .arg("--robot")
+        .arg(config("robot.toml"))
+        .arg("--gait")
+        .arg(config("gait.toml"))
+        .arg("--observer-config")
+        .arg(observer_config())
+        .arg("--gateway-config")
+        .arg(config("gateway.toml"))
+        .output()
+        .unwrap();
+    board.stop(Duration::from_secs(5));
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let s = summary(&dir);
+    assert_eq!(s["runner"], "multi-process");
+    assert_eq!(s["ended_by"], "duration");
+    assert!(s["truth"].as_array().unwrap().is_empty(), "no truth without the simulated board");
+    assert!(s["link"]["board"].is_null());
+    let cycles = s["loop"]["cycles"].as_u64().unwrap();
+    assert!(cycles > 1000, "{cycles} cycles in 3 s");
+    let modes: Vec<_> =
+        s["mode_changes"].as_array().unwrap().iter().map(|m| m["to"].clone()).collect();
+    assert_eq!(modes.first().map(|m| m.as_str()), Some(Some("trot")), "{modes:?}");
+    let recording = dir.path("recording.mcap");
+    assert!(std::fs::metadata(&recording).unwrap().len() > 10_000);
+    for topic in [Topic::State, Topic::Command] {
+        assert!(!service_exists(&prefix, topic), "{topic:?} left behind");
+    }
 }

@@ -11,6 +11,7 @@
 //! - `proprio behavior`: the behavior service (the same as `proprio-behavior`).
 //! - `proprio sim`: a scenario end to end — board, gateway, observer, behavior — with its
 //!   summary and recording (`--in-process`: the same in lockstep).
+//! - `proprio run --port P`: the same services against a real board, with the recorder.
 //! - `proprio experiment table2`: the paper's Table II and Figs. 3–4 on the simulated robot.
 //! - `proprio plot`: residuals, PD tracking error and toe force per leg from a recording.
 //! - `proprio sysid`: the leg parameters and delay identified from a free-swing recording.
@@ -70,6 +71,9 @@ enum Command {
     Behavior(proprio_behavior::app::BehaviorArgs),
     /// Run a scenario end to end (board, gateway, observer, behavior) and summarise it.
     Sim(sim::SimArgs),
+    /// The services against a real motor board: gateway on --port, observer, behavior and the
+    /// recorder, supervised as by `sim`.
+    Run(sim::RunArgs),
     /// The paper's experiments on the simulated robot (Table II, Figs. 3–4).
     Experiment(experiment::ExperimentArgs),
     /// Plot a recording: residuals, PD tracking error, toe force per leg (PNG and SVG).
@@ -102,6 +106,7 @@ fn main() -> ExitCode {
         Command::Trot(args) => trot::run(&args),
         Command::Behavior(args) => proprio_behavior::app::run(&args),
         Command::Sim(args) => sim::run(&args),
+        Command::Run(args) => sim::run_robot(&args),
         Command::Experiment(args) => experiment::run(&args),
         Command::Plot(args) => plot_cmd::run(&args),
         Command::Sysid(args) => sysid_cmd::run(&args),

@@ -121,6 +121,103 @@ struct Plan {
     seed: u64,
     duration_s: f64,
     out: PathBuf,
+    /// `proprio run`: the real board's serial port; no simulated board, no truth, and the run
+    /// lasts `duration_s` of wall time (infinite: until Ctrl-C or the behavior is done).
+    port: Option<PathBuf>,
+}
+
+/// `proprio run` arguments: the services against a real board.
+#[derive(clap::Args, Debug, Clone)]
+pub struct RunArgs {
+    /// The motor board's serial port.
+    #[arg(long)]
+    pub port: PathBuf,
+    /// Where to write summary.json, recording.mcap and the services' reports (default
+    /// runs/<UTC timestamp>).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Stop after this many seconds (default: until Ctrl-C or the behavior is done).
+    #[arg(long)]
+    pub seconds: Option<f64>,
+    /// iceoryx2 service prefix of the processes (default: a unique one).
+    #[arg(long)]
+    pub prefix: Option<String>,
+    /// Robot description.
+    #[arg(long, default_value = "config/robot.toml")]
+    pub robot: PathBuf,
+    /// Gaits and the climb's numbers.
+    #[arg(long, default_value = "config/gait.toml")]
+    pub gait: PathBuf,
+    /// Observer settings.
+    #[arg(long, default_value = "config/observer.toml")]
+    pub observer_config: PathBuf,
+    /// Gateway settings.
+    #[arg(long, default_value = "config/gateway.toml")]
+    pub gateway_config: PathBuf,
+}
+
+/// `proprio run`: gateway (on `--port`), observer and behavior as processes with the recorder,
+/// supervised as by `proprio sim`, without the simulated board and its truth.
+pub fn run_robot(args: &RunArgs) -> anyhow::Result<()> {
+    let seconds = args.seconds.unwrap_or(f64::INFINITY);
+    if !(seconds > 0.0) {
+        bail!("--seconds {seconds} is out of range (allowed: > 0)");
+    }
+    let sim = SimArgs {
+        scenario: PathBuf::from("(robot)"),
+        out: args.out.clone(),
+        in_process: false,
+        seed: None,
+        seconds: None,
+        prefix: args.prefix.clone(),
+        robot: args.robot.clone(),
+        gait: args.gait.clone(),
+        observer_config: args.observer_config.clone(),
+        gateway_config: args.gateway_config.clone(),
+    };
+    let plan = Plan {
+        scenario: Scenario::default(),
+        seed: 0,
+        duration_s: seconds,
+        out: out_dir(&sim.out)?,
+        port: Some(args.port.clone()),
+    };
+    let stop = stop_on_signals()?;
+    info!(port = %args.port.display(), out = %plan.out.display(), "run starting");
+    let summary = run_processes(&sim, &plan, &stop)?;
+    finish(&summary, &plan)
+}
+
+fn out_dir(out: &Option<PathBuf>) -> anyhow::Result<PathBuf> {
+    let out = match out {
+        Some(dir) => dir.clone(),
+        None => PathBuf::from("runs").join(utc_stamp(std::time::SystemTime::now())),
+    };
+    std::fs::create_dir_all(&out)
+        .with_context(|| format!("cannot create the output directory {}", out.display()))?;
+    Ok(out)
+}
+
+fn stop_on_signals() -> anyhow::Result<Arc<AtomicBool>> {
+    let stop = Arc::new(AtomicBool::new(false));
+    for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+        signal_hook::flag::register(sig, Arc::clone(&stop))
+            .context("cannot install signal handler")?;
+    }
+    Ok(stop)
+}
+
+/// Writes `summary.json` and prints the human summary.
+fn finish(summary: &Summary, plan: &Plan) -> anyhow::Result<()> {
+    let path = plan.out.join("summary.json");
+    std::fs::write(&path, serde_json::to_string_pretty(summary)? + "\n")
+        .with_context(|| format!("cannot write {}", path.display()))?;
+    println!("{}", human(summary));
+    println!("  summary: {}", path.display());
+    if summary.ended_by == "interrupted" {
+        bail!("interrupted");
+    }
+    Ok(())
 }
 
 pub fn run(args: &SimArgs) -> anyhow::Result<()> {
@@ -132,18 +229,8 @@ pub fn run(args: &SimArgs) -> anyhow::Result<()> {
     let scenario = Scenario::load(&args.scenario)?;
     let seed = args.seed.unwrap_or(scenario.run.seed);
     let duration_s = args.seconds.unwrap_or(scenario.run.duration_s);
-    let out = match &args.out {
-        Some(dir) => dir.clone(),
-        None => PathBuf::from("runs").join(utc_stamp(std::time::SystemTime::now())),
-    };
-    std::fs::create_dir_all(&out)
-        .with_context(|| format!("cannot create the output directory {}", out.display()))?;
-    let plan = Plan { scenario, seed, duration_s, out };
-    let stop = Arc::new(AtomicBool::new(false));
-    for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
-        signal_hook::flag::register(sig, Arc::clone(&stop))
-            .context("cannot install signal handler")?;
-    }
+    let plan = Plan { scenario, seed, duration_s, out: out_dir(&args.out)?, port: None };
+    let stop = stop_on_signals()?;
     info!(
         scenario = %args.scenario.display(),
         seed,
@@ -157,15 +244,7 @@ pub fn run(args: &SimArgs) -> anyhow::Result<()> {
     } else {
         run_processes(args, &plan, &stop)?
     };
-    let path = plan.out.join("summary.json");
-    std::fs::write(&path, serde_json::to_string_pretty(&summary)? + "\n")
-        .with_context(|| format!("cannot write {}", path.display()))?;
-    println!("{}", human(&summary));
-    println!("  summary: {}", path.display());
-    if summary.ended_by == "interrupted" {
-        bail!("interrupted");
-    }
-    Ok(())
+    finish(&summary, &plan)
 }
 
 /// `YYYY-MM-DDTHH-MM-SSZ` (no colons, so that it is a portable directory name).
@@ -656,47 +735,48 @@ fn run_processes(args: &SimArgs, plan: &Plan, stop: &AtomicBool) -> anyhow::Resu
         None,
     )?);
     wait_line(&rx, &mut kids[0], "observer ready", Duration::from_secs(60))?;
+    let mut behavior_args =
+        vec![os("--prefix"), os(&prefix), os("--gait"), args.gait.clone().into()];
+    if plan.port.is_none() {
+        // The scenario's [task]; on a real robot, the climb.
+        behavior_args.extend([os("--scenario"), args.scenario.clone().into()]);
+    }
     let (tx, rx) = mpsc::channel();
     kids.push(Kid::start(
         "behavior",
-        &common(
-            "behavior",
-            "behavior",
-            &[
-                os("--prefix"),
-                os(&prefix),
-                os("--gait"),
-                args.gait.clone().into(),
-                os("--scenario"),
-                args.scenario.clone().into(),
-            ],
-        ),
+        &common("behavior", "behavior", &behavior_args),
         Some(tx),
         None,
     )?);
     wait_line(&rx, &mut kids[1], "behavior ready", Duration::from_secs(60))?;
-    let (tx, rx) = mpsc::channel();
-    kids.push(Kid::start(
-        "board",
-        &common(
-            "fakeboard",
-            "board",
-            &[
-                os("--scenario"),
-                args.scenario.clone().into(),
-                os("--seed"),
-                os(&plan.seed.to_string()),
-                os("--seconds"),
-                os(&plan.duration_s.to_string()),
-                os("--truth-log"),
-                truth_log.clone().into(),
-            ],
-        ),
-        Some(tx),
-        Some(Arc::clone(&fell)),
-    )?);
-    let pty = wait_line(&rx, &mut kids[2], "PTY ", Duration::from_secs(15))?;
-    info!(%pty, %prefix, "simulated board up");
+    let pty = match &plan.port {
+        Some(port) => port.display().to_string(),
+        None => {
+            let (tx, rx) = mpsc::channel();
+            kids.push(Kid::start(
+                "board",
+                &common(
+                    "fakeboard",
+                    "board",
+                    &[
+                        os("--scenario"),
+                        args.scenario.clone().into(),
+                        os("--seed"),
+                        os(&plan.seed.to_string()),
+                        os("--seconds"),
+                        os(&plan.duration_s.to_string()),
+                        os("--truth-log"),
+                        truth_log.clone().into(),
+                    ],
+                ),
+                Some(tx),
+                Some(Arc::clone(&fell)),
+            )?);
+            let pty = wait_line(&rx, &mut kids[2], "PTY ", Duration::from_secs(15))?;
+            info!(%pty, %prefix, "simulated board up");
+            pty
+        }
+    };
     kids.push(Kid::start(
         "gateway",
         &common(
@@ -729,7 +809,14 @@ fn run_processes(args: &SimArgs, plan: &Plan, stop: &AtomicBool) -> anyhow::Resu
             .context("cannot start the recorder thread")?
     };
 
-    let supervised = supervise(&mut kids, stop, &fell, &flags);
+    let deadline = plan
+        .port
+        .is_some()
+        .then(|| {
+            std::time::Instant::now().checked_add(Duration::from_secs_f64(plan.duration_s.min(1e9)))
+        })
+        .flatten();
+    let supervised = supervise(&mut kids, stop, &fell, &flags, deadline);
     // The board first, so that simulated time stops with the run.
     let mut failure = supervised.as_ref().err().map(|e| anyhow!("{e:#}"));
     for name in ["board", "gateway", "behavior", "observer"] {
@@ -799,10 +886,14 @@ fn supervise(
     stop: &AtomicBool,
     fell: &AtomicBool,
     flags: &Flags,
+    deadline: Option<std::time::Instant>,
 ) -> anyhow::Result<&'static str> {
     loop {
         if stop.load(Ordering::Relaxed) {
             return Ok("interrupted");
+        }
+        if deadline.is_some_and(|d| std::time::Instant::now() >= d) {
+            return Ok("duration");
         }
         for kid in kids.iter_mut() {
             if let Some(status) = kid.exited()? {
@@ -829,7 +920,9 @@ fn summarise_processes(
     report: &dyn Fn(&str) -> PathBuf,
     truth_log: &Path,
 ) -> anyhow::Result<Summary> {
-    let board = read_json(&report("board"), "board")?;
+    // `proprio run` has no simulated board: no board report, no world, no truth.
+    let board =
+        if plan.port.is_some() { Value::Null } else { read_json(&report("board"), "board")? };
     let gateway = read_json(&report("gateway"), "gateway")?;
     let observer = read_json(&report("observer"), "observer")?;
     let behavior = read_json(&report("behavior"), "behavior")?;
@@ -858,7 +951,10 @@ fn summarise_processes(
         scenario: args.scenario.display().to_string(),
         runner: "multi-process".into(),
         seed: plan.seed,
-        sim_time_s: board["board_time_s"].as_f64().unwrap_or(f64::NAN),
+        // Without a simulated board (`proprio run`): the behavior's cycles, one per board ms.
+        sim_time_s: board["board_time_s"]
+            .as_f64()
+            .unwrap_or(behavior["cycles"].as_u64().unwrap_or(0) as f64 * 1e-3),
         ended_by: ended_by.into(),
         outcome,
         detections: list(&observer["detections"])
