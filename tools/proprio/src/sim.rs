@@ -160,7 +160,7 @@ pub struct RunArgs {
 /// supervised as by `proprio sim`, without the simulated board and its truth.
 pub fn run_robot(args: &RunArgs) -> anyhow::Result<()> {
     let seconds = args.seconds.unwrap_or(f64::INFINITY);
-    if !(seconds > 0.0) {
+    if seconds.is_nan() || seconds <= 0.0 {
         bail!("--seconds {seconds} is out of range (allowed: > 0)");
     }
     let sim = SimArgs {
