@@ -78,6 +78,26 @@ const DEADLINE_NS: u64 = 1_000_000;
 /// How long a child has to exit after SIGINT before it is killed.
 const GRACE: Duration = Duration::from_secs(5);
 
+/// The services' configuration and bus prefix, shared by `proprio sim` and `proprio run`.
+#[derive(clap::Args, Debug, Clone)]
+pub struct ServiceArgs {
+    /// iceoryx2 service prefix of the processes (default: a unique one).
+    #[arg(long)]
+    pub prefix: Option<String>,
+    /// Robot description.
+    #[arg(long, default_value = "config/robot.toml")]
+    pub robot: PathBuf,
+    /// Gaits and the climb's numbers.
+    #[arg(long, default_value = "config/gait.toml")]
+    pub gait: PathBuf,
+    /// Observer settings.
+    #[arg(long, default_value = "config/observer.toml")]
+    pub observer_config: PathBuf,
+    /// Gateway settings.
+    #[arg(long, default_value = "config/gateway.toml")]
+    pub gateway_config: PathBuf,
+}
+
 /// `proprio sim` arguments.
 #[derive(Args, Debug, Clone)]
 pub struct SimArgs {
@@ -98,21 +118,8 @@ pub struct SimArgs {
     /// Simulated seconds to run (default: the scenario's [run] duration_s).
     #[arg(long)]
     pub seconds: Option<f64>,
-    /// iceoryx2 service prefix of the processes (default: a unique one).
-    #[arg(long)]
-    pub prefix: Option<String>,
-    /// Robot description.
-    #[arg(long, default_value = "config/robot.toml")]
-    pub robot: PathBuf,
-    /// Gaits and the climb's numbers.
-    #[arg(long, default_value = "config/gait.toml")]
-    pub gait: PathBuf,
-    /// Observer settings.
-    #[arg(long, default_value = "config/observer.toml")]
-    pub observer_config: PathBuf,
-    /// Gateway settings.
-    #[arg(long, default_value = "config/gateway.toml")]
-    pub gateway_config: PathBuf,
+    #[command(flatten)]
+    pub services: ServiceArgs,
 }
 
 /// What a run is, once its arguments are resolved.
@@ -139,21 +146,8 @@ pub struct RunArgs {
     /// Stop after this many seconds (default: until Ctrl-C or the behavior is done).
     #[arg(long)]
     pub seconds: Option<f64>,
-    /// iceoryx2 service prefix of the processes (default: a unique one).
-    #[arg(long)]
-    pub prefix: Option<String>,
-    /// Robot description.
-    #[arg(long, default_value = "config/robot.toml")]
-    pub robot: PathBuf,
-    /// Gaits and the climb's numbers.
-    #[arg(long, default_value = "config/gait.toml")]
-    pub gait: PathBuf,
-    /// Observer settings.
-    #[arg(long, default_value = "config/observer.toml")]
-    pub observer_config: PathBuf,
-    /// Gateway settings.
-    #[arg(long, default_value = "config/gateway.toml")]
-    pub gateway_config: PathBuf,
+    #[command(flatten)]
+    pub services: ServiceArgs,
 }
 
 /// `proprio run`: gateway (on `--port`), observer and behavior as processes with the recorder,
@@ -169,11 +163,7 @@ pub fn run_robot(args: &RunArgs) -> anyhow::Result<()> {
         in_process: false,
         seed: None,
         seconds: None,
-        prefix: args.prefix.clone(),
-        robot: args.robot.clone(),
-        gait: args.gait.clone(),
-        observer_config: args.observer_config.clone(),
-        gateway_config: args.gateway_config.clone(),
+        services: args.services.clone(),
     };
     let plan = Plan {
         scenario: Scenario::default(),
@@ -304,10 +294,10 @@ impl Controller for Timed {
 }
 
 fn run_in_process(args: &SimArgs, plan: &Plan, stop: &AtomicBool) -> anyhow::Result<Summary> {
-    let robot: RobotConfig = proprio_config::load(&args.robot)?;
-    let gait: GaitConfig = proprio_config::load(&args.gait)?;
-    let observer: ObserverConfig = proprio_config::load(&args.observer_config)?;
-    let gw: GatewayConfig = proprio_config::load(&args.gateway_config)?;
+    let robot: RobotConfig = proprio_config::load(&args.services.robot)?;
+    let gait: GaitConfig = proprio_config::load(&args.services.gait)?;
+    let observer: ObserverConfig = proprio_config::load(&args.services.observer_config)?;
+    let gw: GatewayConfig = proprio_config::load(&args.services.gateway_config)?;
     let limits = Limits {
         command_timeout_ns: (gw.safety.command_timeout_ms * 1e6) as u64,
         max_pwm: gw.safety.max_pwm,
@@ -689,7 +679,7 @@ fn os(s: &str) -> OsString {
 }
 
 fn run_processes(args: &SimArgs, plan: &Plan, stop: &AtomicBool) -> anyhow::Result<Summary> {
-    let prefix = match &args.prefix {
+    let prefix = match &args.services.prefix {
         Some(p) => p.clone(),
         None => {
             let nanos =
@@ -705,7 +695,7 @@ fn run_processes(args: &SimArgs, plan: &Plan, stop: &AtomicBool) -> anyhow::Resu
     let flags = Arc::new(Flags::default());
     // `proprio <command> --robot R <extra…> --report DIR/<name>.json`
     let common = |command: &str, name: &str, extra: &[OsString]| -> Vec<OsString> {
-        let mut v = vec![os(command), os("--robot"), args.robot.clone().into()];
+        let mut v = vec![os(command), os("--robot"), args.services.robot.clone().into()];
         v.extend_from_slice(extra);
         v.extend([os("--report"), report(name).into()]);
         v
@@ -726,9 +716,9 @@ fn run_processes(args: &SimArgs, plan: &Plan, stop: &AtomicBool) -> anyhow::Resu
                 os("--prefix"),
                 os(&prefix),
                 os("--config"),
-                args.observer_config.clone().into(),
+                args.services.observer_config.clone().into(),
                 os("--gait"),
-                args.gait.clone().into(),
+                args.services.gait.clone().into(),
             ],
         ),
         Some(tx),
@@ -736,7 +726,7 @@ fn run_processes(args: &SimArgs, plan: &Plan, stop: &AtomicBool) -> anyhow::Resu
     )?);
     wait_line(&rx, &mut kids[0], "observer ready", Duration::from_secs(60))?;
     let mut behavior_args =
-        vec![os("--prefix"), os(&prefix), os("--gait"), args.gait.clone().into()];
+        vec![os("--prefix"), os(&prefix), os("--gait"), args.services.gait.clone().into()];
     if plan.port.is_none() {
         // The scenario's [task]; on a real robot, the climb.
         behavior_args.extend([os("--scenario"), args.scenario.clone().into()]);
@@ -788,7 +778,7 @@ fn run_processes(args: &SimArgs, plan: &Plan, stop: &AtomicBool) -> anyhow::Resu
                 os("--prefix"),
                 os(&prefix),
                 os("--config"),
-                args.gateway_config.clone().into(),
+                args.services.gateway_config.clone().into(),
             ],
         ),
         None,
