@@ -146,11 +146,6 @@ impl Bound {
         }
     }
 
-    /// The recovering leg, if any.
-    pub fn recovering(&self) -> Option<Leg> {
-        self.recovery.map(|r| r.leg)
-    }
-
     /// When the recovery's step onto the obstacle ends, s of bound time.
     fn recovery_end(&self, r: &Recovery) -> f64 {
         let c = &self.recover;
@@ -226,7 +221,7 @@ impl Bound {
             }
             let toe = blend(self.from[l], toe, t / tl.push);
             let impedance = self.stance(c.support_push);
-            return LegTarget { toe, gains, extend_pwm: 0.0, free_x: false, impedance };
+            return LegTarget { toe, gains, extend_pwm: 0.0, impedance };
         }
         if let Some(r) = self.recovery.filter(|r| r.leg == leg) {
             return self.recovery_target(&r, t, gains);
@@ -250,7 +245,7 @@ impl Bound {
                 return LegTarget { impedance: self.stance(0.0), ..LegTarget::at(land, gains) };
             }
         };
-        LegTarget { toe, gains, extend_pwm, free_x: false, impedance: None }
+        LegTarget { toe, gains, extend_pwm, impedance: None }
     }
 
     /// The stance spring-damper with `push` N of extra normal force.

@@ -18,9 +18,6 @@ pub struct LegTarget {
     /// Open-loop extension PWM per motor at the nominal supply (positive pushes the toe away
     /// from the hip).
     pub extend_pwm: f64,
-    /// Horizontally free: the target's x is replaced by the toe's measured x, so that a stance
-    /// leg holds the body's height without resisting its travel over the toe.
-    pub free_x: bool,
     /// Stance by force instead of PD (see [`Impedance`]); `gains` and `extend_pwm` are then
     /// unused.
     pub impedance: Option<Impedance>,
@@ -46,7 +43,7 @@ pub struct Impedance {
 impl LegTarget {
     /// A target tracked in both directions, without open-loop PWM.
     pub fn at(toe: Vec2, gains: PdGains) -> Self {
-        Self { toe, gains, extend_pwm: 0.0, free_x: false, impedance: None }
+        Self { toe, gains, extend_pwm: 0.0, impedance: None }
     }
 }
 
@@ -74,7 +71,8 @@ pub fn within_reach(p: Vec2) -> Vec2 {
 
 /// PWM for one leg: PD towards the target's motor angles plus the open-loop extension scaled
 /// by `supply_scale` (nominal / measured supply). Also returns the motor-angle target and the
-/// toe target used (level frame, after [`LegTarget::free_x`]).
+/// toe target (level frame; the inverse kinematics takes it within reach, the spring of an
+/// [`Impedance`] pulls towards it as given).
 pub fn leg_pwm(
     params: &LegParams,
     target: &LegTarget,
@@ -84,10 +82,7 @@ pub fn leg_pwm(
     dtheta: Vec2,
 ) -> (Vec2, Vec2, Vec2) {
     let k = LegKinematics::new(params, theta);
-    let mut level = target.toe;
-    if target.free_x {
-        level.x = leg_to_level(k.toe, pitch).x;
-    }
+    let level = target.toe;
     let toe = within_reach(level_to_leg(level, pitch));
     // Within reach by construction; should the solve still fail, hold the angles.
     let theta_d = inverse_kinematics(params, toe).unwrap_or(theta);
