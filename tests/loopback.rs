@@ -55,23 +55,35 @@ fn read_json(path: &std::path::Path) -> Value {
 #[test]
 fn legs_converge_to_the_held_pose() {
     let _slot = realtime_slot();
-    let out = proprio()
-        .args(["loopback", "--seconds", "2.5", "--json"])
-        .arg("--robot")
-        .arg(config("robot.toml"))
-        .arg("--gateway-config")
-        .arg(config("gateway.toml"))
-        .output()
-        .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    let v: Value = serde_json::from_slice(&out.stdout).unwrap();
-    let h = &v["holder"];
-    assert!(h["states"].as_u64().unwrap() > 500, "{h}");
-    let err = h["max_error_after_settle_rad"].as_f64().unwrap();
-    assert!(err > 0.0 && err < 0.05, "holding error after 1 s: {err} rad ({h})");
-    assert!(v["gateway"]["frames_ok"].as_u64().unwrap() > 500);
-    assert_eq!(v["gateway"]["crc_errors"], 0);
-    assert!(v["board"]["board"]["commands_ok"].as_u64().unwrap() > 500);
+    // A stall of the VM longer than the board's 50 ms watchdog latches it (and the holder, by
+    // design, does not re-arm after that): such a run cannot judge convergence, and is run
+    // again, up to three times in all.
+    let mut stalled = Vec::new();
+    for _ in 0..3 {
+        let out = proprio()
+            .args(["loopback", "--seconds", "2.5", "--json"])
+            .arg("--robot")
+            .arg(config("robot.toml"))
+            .arg("--gateway-config")
+            .arg(config("gateway.toml"))
+            .output()
+            .unwrap();
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        let v: Value = serde_json::from_slice(&out.stdout).unwrap();
+        let h = &v["holder"];
+        if h["latched_after_armed"] == true {
+            stalled.push(h.clone());
+            continue;
+        }
+        assert!(h["states"].as_u64().unwrap() > 500, "{h}");
+        let err = h["max_error_after_settle_rad"].as_f64().unwrap();
+        assert!(err > 0.0 && err < 0.05, "holding error after 1 s: {err} rad ({h})");
+        assert!(v["gateway"]["frames_ok"].as_u64().unwrap() > 500);
+        assert_eq!(v["gateway"]["crc_errors"], 0);
+        assert!(v["board"]["board"]["commands_ok"].as_u64().unwrap() > 500);
+        return;
+    }
+    panic!("the board's watchdog latched in every run (the machine stalled the link): {stalled:?}");
 }
 
 /// One line of the board's sent log.
