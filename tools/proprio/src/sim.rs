@@ -432,6 +432,8 @@ fn log_recording(path: &Path, stats: &RecorderStats) {
 struct Kid {
     name: &'static str,
     child: Child,
+    /// The threads streaming its stdout and stderr.
+    pumps: Vec<std::thread::JoinHandle<()>>,
 }
 
 impl Kid {
@@ -458,10 +460,23 @@ impl Kid {
         let mut child = cmd.spawn().with_context(|| format!("cannot start the {name}"))?;
         let out = child.stdout.take().context("child stdout")?;
         let err = child.stderr.take().context("child stderr")?;
-        pump(name, out, lines.clone(), None, false);
-        pump(name, err, lines, fell, name == "board");
+        let pumps = [
+            pump(name, out, lines.clone(), None, false),
+            pump(name, err, lines, fell, name == "board"),
+        ]
+        .into_iter()
+        .flatten()
+        .collect();
         info!(name, pid = child.id(), "started");
-        Ok(Self { name, child })
+        Ok(Self { name, child, pumps })
+    }
+
+    /// Waits until everything an exited child wrote has been streamed (its last words are
+    /// usually why it exited).
+    fn drain(&mut self) {
+        for pump in self.pumps.drain(..) {
+            let _ = pump.join();
+        }
     }
 
     fn exited(&mut self) -> anyhow::Result<Option<ExitStatus>> {
@@ -530,7 +545,7 @@ fn pump(
     tx: Option<mpsc::Sender<String>>,
     fell: Option<Arc<AtomicBool>>,
     skip_json: bool,
-) {
+) -> Option<std::thread::JoinHandle<()>> {
     let spawned = std::thread::Builder::new().name(format!("pump-{name}")).spawn(move || {
         for line in BufReader::new(from).lines() {
             let Ok(line) = line else { break };
@@ -549,8 +564,12 @@ fn pump(
             }
         }
     });
-    if let Err(e) = spawned {
-        warn!(name, "cannot start the output thread: {e}");
+    match spawned {
+        Ok(handle) => Some(handle),
+        Err(e) => {
+            warn!(name, "cannot start the output thread: {e}");
+            None
+        }
     }
 }
 
@@ -858,10 +877,12 @@ fn wait_line(
                     .child
                     .wait()
                     .with_context(|| format!("cannot wait for the {}", kid.name))?;
+                kid.drain();
                 bail!("the {} exited unexpectedly ({status})", kid.name);
             }
         }
         if let Some(status) = kid.exited()? {
+            kid.drain();
             bail!("the {} exited unexpectedly ({status})", kid.name);
         }
         if Instant::now() > end {
@@ -890,6 +911,7 @@ fn supervise(
                 if kid.name == "board" && status.success() {
                     return Ok(if fell.load(Ordering::Relaxed) { "fell" } else { "duration" });
                 }
+                kid.drain();
                 bail!("the {} exited unexpectedly ({status})", kid.name);
             }
         }
