@@ -177,13 +177,7 @@ pub fn run(args: &BehaviorArgs) -> anyhow::Result<()> {
     };
     let mut queued = [State::default(); qos::MAX_SUBSCRIBER_BUFFER];
     while !stopping() {
-        let mut count = 0;
-        ports.states.drain(|s| {
-            if count < queued.len() {
-                queued[count] = s;
-                count += 1;
-            }
-        })?;
+        let count = ports.states.drain_into(&mut queued)?;
         if count == 0 {
             ports.wake.wait(Duration::from_millis(20))?;
             continue;

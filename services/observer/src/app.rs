@@ -150,6 +150,11 @@ impl<T: proprio_bus::Payload> Queue<T> {
         self.data.drain(f)
     }
 
+    /// The queued samples copied into `buf`, oldest first; returns how many.
+    fn drain_into(&self, buf: &mut [T]) -> Result<usize, proprio_bus::BusError> {
+        self.data.drain_into(buf)
+    }
+
     /// Sleeps until a sample arrives (or one arrived since the last wait), a signal, or
     /// `timeout`.
     fn wait(&self, timeout: Duration) -> Result<(), proprio_bus::BusError> {
@@ -213,13 +218,7 @@ pub fn run(args: &ObserverArgs) -> anyhow::Result<()> {
     let mut queued = [State::default(); qos::MAX_SUBSCRIBER_BUFFER];
     while !stopping() {
         // Everything that queued up while busy, in order; else sleep until the next sample.
-        let mut count = 0;
-        ports.states.drain(|s| {
-            if count < queued.len() {
-                queued[count] = s;
-                count += 1;
-            }
-        })?;
+        let count = ports.states.drain_into(&mut queued)?;
         if count == 0 {
             ports.states.wait(Duration::from_millis(20))?;
             continue;

@@ -145,6 +145,20 @@ impl<T: Payload> Subscriber<T> {
         }
     }
 
+    /// Copies the queued samples, oldest first, into `buf` and returns how many it holds now;
+    /// samples beyond its length are received and dropped (a subscriber's queue is at most
+    /// [`crate::qos::MAX_SUBSCRIBER_BUFFER`] long, the size a loop gives `buf`).
+    pub fn drain_into(&self, buf: &mut [T]) -> Result<usize, BusError> {
+        let mut count = 0;
+        self.drain(|s| {
+            if let Some(slot) = buf.get_mut(count) {
+                *slot = s;
+                count += 1;
+            }
+        })?;
+        Ok(count)
+    }
+
     /// The newest sample received since the last call, or `None` if nothing new arrived.
     /// Older queued samples are discarded.
     pub fn latest(&self) -> Result<Option<T>, BusError> {

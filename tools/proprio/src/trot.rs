@@ -76,13 +76,7 @@ pub fn run(args: &TrotArgs) -> anyhow::Result<()> {
     let mut last_gait_time = 0.0;
     let mut queued = [State::default(); qos::MAX_SUBSCRIBER_BUFFER];
     while !stop.load(Ordering::Relaxed) && until.is_none_or(|t| Instant::now() < t) {
-        let mut count = 0;
-        states.drain(|s| {
-            if count < queued.len() {
-                queued[count] = s;
-                count += 1;
-            }
-        })?;
+        let count = states.drain_into(&mut queued)?;
         if count == 0 {
             wake.wait(Duration::from_millis(20))?;
             continue;
