@@ -98,6 +98,8 @@ fn killed_command_source_gives_zero_pwm_within_the_command_timeout() {
     let timeout_ns = 5_000_000u64; // gateway.toml's safety.command_timeout_ms
     let mut received_ns = std::collections::HashMap::new();
     let mut last_computed = 0u64;
+    // The newest state a command was computed from (this board's clock: seq ms).
+    let mut last_state = 0u64;
     let mut replies: Vec<(u32, [f64; 8])> = Vec::new();
     let mut killed_at_seq = None;
     for seq in 1..=3000u32 {
@@ -115,7 +117,12 @@ fn killed_command_source_gives_zero_pwm_within_the_command_timeout() {
                 received_ns.insert(s.seq as u32, s.received_ns);
             })
             .unwrap();
-        commands.drain(|c| last_computed = last_computed.max(c.computed_ns)).unwrap();
+        commands
+            .drain(|c| {
+                last_computed = last_computed.max(c.computed_ns);
+                last_state = last_state.max(c.state_seq);
+            })
+            .unwrap();
         let driving = reply.duty().iter().any(|&d| d != 0.0);
         if killed_at_seq.is_none() && driving && seq > 200 {
             holder.take(); // SIGKILL, reaped
@@ -129,12 +136,19 @@ fn killed_command_source_gives_zero_pwm_within_the_command_timeout() {
         std::thread::sleep(Duration::from_millis(1));
     }
     let killed_at = killed_at_seq.expect("the holder's commands never reached the board");
-    commands.drain(|c| last_computed = last_computed.max(c.computed_ns)).unwrap();
+    commands
+        .drain(|c| {
+            last_computed = last_computed.max(c.computed_ns);
+            last_state = last_state.max(c.state_seq);
+        })
+        .unwrap();
     assert!(replies[..killed_at as usize].iter().any(|(_, d)| d.iter().any(|&x| x != 0.0)));
     let mut checked = 0;
     for (seq, duty) in &replies {
         let Some(&rx) = received_ns.get(seq) else { continue };
-        if rx > last_computed + timeout_ns {
+        // Stale by the host's clock and by the board's (a command is fresh by either).
+        let board_age_ns = (u64::from(*seq).saturating_sub(last_state)) * 1_000_000;
+        if rx > last_computed + timeout_ns && board_age_ns > timeout_ns {
             assert_eq!(
                 duty,
                 &[0.0; 8],

@@ -1,10 +1,17 @@
 //! The gateway's functional core: board frames in, bus states and command frames out.
 //!
 //! One command frame answers each state frame, so the board's 1 kHz clock drives the link.
-//! The command comes from the latest bus command if it is fresh (computed no more than
-//! `command_timeout` ago) — PWM clamped to `min(max_pwm, I_max·R/V)` at the measured supply,
+//! The command comes from the latest bus command if it is fresh — PWM clamped to `min(max_pwm, I_max·R/V)` at the measured supply,
 //! NaN → 0, mapped to raw channels — and is zero PWM otherwise. The board's watchdog latch is
 //! cleared only when the command source asks for it (`Command::rearm`).
+//!
+//! A command is fresh if it was computed no more than `command_timeout` ago on the host's
+//! clock, or if the state it was computed from (`Command::state_seq`) is no more than
+//! `command_timeout` older, on the board's clock, than the state being answered. On a real
+//! board the two clocks run together and so do the two tests. When the host stalls as a whole
+//! (a virtual machine descheduled for 10 ms), the simulated board stalls with it: by the
+//! board's clock the newest command is then one tick old, and the motors are not dropped for
+//! a pause that the robot never saw. A command source that is itself stuck fails both tests.
 //!
 //! Times are passed in as `CLOCK_MONOTONIC` nanoseconds; nothing here reads a clock, does I/O
 //! or allocates after [`Link::new`].
@@ -16,6 +23,10 @@ use proprio_model::motor::{clamp_pwm, pwm_limit};
 use proprio_wire::{
     encode, CommandFlags, Decoder, EncodeError, Frame, Hello, HelloMismatch, Role, MOTORS,
 };
+
+/// States remembered for the board-clock freshness: more than the longest allowed timeout
+/// (1 s, `config/gateway.toml`) at 1 kHz.
+const STATE_RING: usize = 1024;
 
 /// What limits the commands.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -73,6 +84,10 @@ pub struct Link {
     next_command_seq: u32,
     /// Send times of recent command sequence numbers, for the round trip.
     sent_ns: [(u32, u64); 256],
+    /// Board times of recent state sequence numbers, µs, for the board-clock freshness.
+    state_us: [(u64, u64); STATE_RING],
+    /// Board time of the newest state, µs.
+    board_us: u64,
     last_echo: u32,
     board_status: u32,
     supply_v: f64,
@@ -96,6 +111,8 @@ impl Link {
             zeroed_by_timeout: 0,
             next_command_seq: 1,
             sent_ns: [(0, 0); 256],
+            state_us: [(0, 0); STATE_RING],
+            board_us: 0,
             last_echo: 0,
             board_status: 0,
             supply_v: 0.0,
@@ -109,6 +126,8 @@ impl Link {
         self.decoder.reset();
         self.hello_ok = false;
         self.last_seq = None;
+        // A restarted board numbers its states afresh.
+        self.state_us = [(0, 0); STATE_RING];
     }
 
     /// Whether the board's hello has been accepted since the port opened.
@@ -159,6 +178,8 @@ impl Link {
                     }
                 }
                 self.last_seq = Some(seq);
+                self.board_us = s.board_time_us;
+                self.state_us[seq as usize % STATE_RING] = (u64::from(seq), s.board_time_us);
                 self.board_status = s.status.0;
                 self.supply_v = s.supply_v();
                 if s.last_command_seq != self.last_echo {
@@ -199,8 +220,15 @@ impl Link {
         now_ns: u64,
         out: &mut [u8],
     ) -> Result<(usize, Reply), EncodeError> {
+        let timeout = self.limits.command_timeout_ns;
         let fresh = latest.filter(|c| {
-            c.computed_ns <= now_ns && now_ns - c.computed_ns <= self.limits.command_timeout_ns
+            let host = c.computed_ns <= now_ns && now_ns - c.computed_ns <= timeout;
+            let (seq, t_us) = self.state_us[c.state_seq as usize % STATE_RING];
+            let board = c.state_seq != 0
+                && seq == c.state_seq
+                && t_us <= self.board_us
+                && (self.board_us - t_us) * 1000 <= timeout;
+            host || board
         });
         let limit =
             pwm_limit(self.limits.i_max, self.limits.r, self.supply_v).min(self.limits.max_pwm);

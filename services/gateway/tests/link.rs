@@ -154,6 +154,33 @@ fn stale_or_missing_commands_give_zero_pwm() {
 }
 
 #[test]
+fn a_command_from_a_recent_state_by_the_board_clock_is_fresh_however_late_the_host() {
+    let mut l = handshaken();
+    let mut out = [0u8; MAX_FRAME];
+    let mut s = state(0);
+    for seq in 1..=10u32 {
+        s.board_time_us = 1000 * u64::from(seq);
+        feed(&mut l, &frame(Frame::State(s), seq), MS * u64::from(seq));
+    }
+    // Computed from state 9 (1 board ms before state 10) but 30 host ms ago: the host
+    // stalled, and the board with it.
+    let mut c = command([0.3; 8], 0);
+    c.state_seq = 9;
+    let (_, why) = l.reply(Some(&c), 30 * MS, &mut out).unwrap();
+    assert_eq!(why, Reply::Command);
+    // From state 4, 6 board ms and 30 host ms ago: stale by both clocks.
+    c.state_seq = 4;
+    let (_, why) = l.reply(Some(&c), 30 * MS, &mut out).unwrap();
+    assert_eq!(why, Reply::Stale);
+    // A state this link never saw (or one from before the port reopened) proves nothing.
+    c.state_seq = 11;
+    assert_eq!(l.reply(Some(&c), 30 * MS, &mut out).unwrap().1, Reply::Stale);
+    c.state_seq = 9;
+    l.restart();
+    assert_eq!(l.reply(Some(&c), 30 * MS, &mut out).unwrap().1, Reply::Stale);
+}
+
+#[test]
 fn disarm_and_rearm_reach_the_board_flags() {
     let mut l = handshaken();
     let mut out = [0u8; MAX_FRAME];

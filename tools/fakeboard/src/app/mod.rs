@@ -24,8 +24,10 @@ use link::Link;
 use reader::ReaderCounters;
 
 const TICK_NS: u64 = TICK_US * 1000;
-/// How far behind the board catches up tick after tick before its clock slips.
-const MAX_CATCH_UP_NS: u64 = 5 * TICK_NS;
+/// How far behind the board catches up tick after tick before its clock slips. Well inside
+/// the gateway's command timeout (5 ms by default): ticks raced back-to-back are ticks the
+/// host has no time to answer.
+const MAX_CATCH_UP_NS: u64 = 2 * TICK_NS;
 /// Inbound messages buffered between ticks; a host sends about one per tick.
 const CHANNEL_CAPACITY: usize = 4096;
 /// The reader's read timeout: how soon it notices the stop flag.
