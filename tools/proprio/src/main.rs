@@ -26,6 +26,7 @@ mod hold;
 mod loopback;
 mod model_eval;
 mod plot_cmd;
+mod realtime;
 mod sim;
 mod summary;
 mod supervise;

@@ -96,6 +96,10 @@ pub struct ServiceArgs {
     /// Gateway settings.
     #[arg(long, default_value = "config/gateway.toml")]
     pub gateway_config: PathBuf,
+    /// Do not ask for real-time (SCHED_FIFO) priority for the board, gateway, behavior and
+    /// observer (see the README: without it a busy machine stalls the 1 kHz loop).
+    #[arg(long)]
+    pub no_realtime: bool,
 }
 
 /// `proprio sim` arguments.
@@ -445,15 +449,21 @@ impl Kid {
         args: &[OsString],
         lines: Option<mpsc::Sender<String>>,
         fell: Option<Arc<AtomicBool>>,
+        realtime: bool,
     ) -> anyhow::Result<Self> {
         let exe = std::env::current_exe().context("cannot find the proprio executable")?;
         let mut cmd = std::process::Command::new(exe);
         cmd.args(args).stdin(Stdio::null()).stdout(Stdio::piped()).stderr(Stdio::piped());
-        // SAFETY: prctl(2) is async-signal-safe; the closure allocates nothing and touches no
-        // state of the parent. A child is sent SIGTERM when the supervisor's thread dies.
+        let priority = realtime.then(|| crate::realtime::priority_of(name));
+        // SAFETY: prctl(2) and sched_setscheduler(2) are async-signal-safe; the closure
+        // allocates nothing and touches no state of the parent. A child is sent SIGTERM when
+        // the supervisor's thread dies.
         unsafe {
-            cmd.pre_exec(|| {
+            cmd.pre_exec(move || {
                 libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM);
+                if let Some(p) = priority {
+                    crate::realtime::request(p);
+                }
                 Ok(())
             });
         }
@@ -467,7 +477,16 @@ impl Kid {
         .into_iter()
         .flatten()
         .collect();
-        info!(name, pid = child.id(), "started");
+        let rt = crate::realtime::is_realtime(child.id());
+        if realtime && !rt {
+            warn!(
+                name,
+                "no real-time priority (needs CAP_SYS_NICE or `ulimit -r` ≥ {}): its 1 kHz loop \
+                 shares the CPU with everything else",
+                priority.unwrap_or_default()
+            );
+        }
+        info!(name, pid = child.id(), realtime = rt, "started");
         Ok(Self { name, child, pumps })
     }
 
@@ -742,6 +761,7 @@ fn run_processes(args: &SimArgs, plan: &Plan, stop: &AtomicBool) -> anyhow::Resu
         ),
         Some(tx),
         None,
+        !args.services.no_realtime,
     )?);
     wait_line(&rx, &mut kids[0], "observer ready", Duration::from_secs(60))?;
     let mut behavior_args =
@@ -756,6 +776,7 @@ fn run_processes(args: &SimArgs, plan: &Plan, stop: &AtomicBool) -> anyhow::Resu
         &common("behavior", "behavior", &behavior_args),
         Some(tx),
         None,
+        !args.services.no_realtime,
     )?);
     wait_line(&rx, &mut kids[1], "behavior ready", Duration::from_secs(60))?;
     let pty = match &plan.port {
@@ -780,6 +801,7 @@ fn run_processes(args: &SimArgs, plan: &Plan, stop: &AtomicBool) -> anyhow::Resu
                 ),
                 Some(tx),
                 Some(Arc::clone(&fell)),
+                !args.services.no_realtime,
             )?);
             let pty = wait_line(&rx, &mut kids[2], "PTY ", Duration::from_secs(15))?;
             info!(%pty, %prefix, "simulated board up");
@@ -802,6 +824,7 @@ fn run_processes(args: &SimArgs, plan: &Plan, stop: &AtomicBool) -> anyhow::Resu
         ),
         None,
         None,
+        !args.services.no_realtime,
     )?);
 
     let recorder = {
