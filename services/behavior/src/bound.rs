@@ -187,6 +187,18 @@ impl Bound {
         }
     }
 
+    /// Whether `leg` is meant to stand at bound time `t`: the supporting pair throughout, a
+    /// bounding leg once its settle starts (a recovering one once its step is done).
+    pub fn standing(&self, leg: Leg, t: f64) -> bool {
+        if !self.pair.contains(leg) {
+            return true;
+        }
+        match &self.recovery {
+            Some(r) if r.leg == leg => t >= self.recovery_end(r),
+            _ => t >= self.timeline.settle,
+        }
+    }
+
     /// The target of `leg` at bound time `t`; `deeper` m is added to the depth of the
     /// supporting pair's targets (the posture correction; the bounding pair goes where its
     /// bound takes it).

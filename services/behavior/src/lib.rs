@@ -17,6 +17,9 @@
 //!   `tread_trot_min_ms` and until a front leg's stair contact or `tread_trot_max_ms` → the next
 //!   front bound.
 //!
+//! On the stairs, a standing leg whose toe carries no load reaches deeper ([`footing`]): a foot
+//! on an obstacle holds its side up, and its partner would stand in the air.
+//!
 //! Open-loop PWM is scaled by `climb.nominal_supply_v` over the measured supply, so that a
 //! sagging battery pushes as hard (the paper's bounds shrank as its battery ran down).
 //!
@@ -25,6 +28,7 @@
 
 pub mod app;
 pub mod bound;
+pub mod footing;
 pub mod legs;
 mod machine;
 

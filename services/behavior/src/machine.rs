@@ -1,6 +1,7 @@
 //! The mode state machine (see the crate docs) and the status it publishes.
 
 use crate::bound::{Bound, Pair};
+use crate::footing::Footing;
 use crate::legs::{leg_pwm, leg_to_level, LegTarget, Supply};
 use proprio_bus::{
     observer::NO_TOUCHDOWN, BehaviorStatus, Command, DetectionKind, GaitId, Mode, Residuals, State,
@@ -85,6 +86,11 @@ pub struct Behavior {
     front_bounds: u32,
     rear_bounds: u32,
     pending: Option<ModeChange>,
+    footing: Footing,
+    /// Which legs were meant to stand in the last cycle (what the footing adapts).
+    standing: [bool; 4],
+    /// Behavior time of the last cycle, s.
+    last_t: f64,
 }
 
 impl Behavior {
@@ -121,12 +127,20 @@ impl Behavior {
             front_bounds: 0,
             rear_bounds: 0,
             pending: None,
+            footing: Footing::new(gait.climb.footing),
+            standing: [false; 4],
+            last_t: 0.0,
         })
     }
 
     /// The current mode.
     pub fn mode(&self) -> Mode {
         self.mode
+    }
+
+    /// The footing's extra depths.
+    pub fn footing(&self) -> &Footing {
+        &self.footing
     }
 
     /// Bound cycles (front and rear) completed.
@@ -156,6 +170,7 @@ impl Behavior {
         self.detections_seen = self.detections_seen.max(residuals.detections_total);
         self.transitions(t, pitch, detection);
         self.update_posture(pitch);
+        self.update_footing(t, pitch, residuals);
 
         self.seq += 1;
         let mut status = BehaviorStatus {
@@ -198,6 +213,13 @@ impl Behavior {
         for leg in Leg::ALL {
             let target = self.target(leg, gait_t, pitch, &mut status);
             let l = leg.index();
+            self.standing[l] = match self.mode {
+                Mode::TreadTrot => status.in_expected_flight[l] == 0,
+                Mode::BoundFront | Mode::BoundRear | Mode::Recover => {
+                    self.bound.as_ref().is_some_and(|b| b.standing(leg, gait_t))
+                }
+                _ => false,
+            };
             let m = 2 * l..2 * l + 2;
             let theta = Vec2::new(state.theta[2 * l], state.theta[2 * l + 1]);
             let dtheta = Vec2::new(state.dtheta[2 * l], state.dtheta[2 * l + 1]);
@@ -324,6 +346,26 @@ impl Behavior {
         self.posture += a * (goal - self.posture);
     }
 
+    /// The footing on the stairs (see [`crate::footing`]) from the momentum observer's toe
+    /// forces (published in the leg frame); off them, back to none.
+    fn update_footing(&mut self, t: f64, pitch: f64, residuals: &Residuals) {
+        let dt = (t - self.last_t).clamp(0.0, 0.01);
+        self.last_t = t;
+        let on_stairs = matches!(
+            self.mode,
+            Mode::BoundFront | Mode::BoundRear | Mode::Recover | Mode::TreadTrot
+        );
+        if on_stairs {
+            let load = std::array::from_fn(|l| {
+                let f = Vec2::new(residuals.toe_force[2 * l], residuals.toe_force[2 * l + 1]);
+                leg_to_level(f, pitch).y
+            });
+            self.footing.step(dt, self.standing, load);
+        } else {
+            self.footing.relax(dt);
+        }
+    }
+
     /// The posture correction of `leg`: deeper for the rear pair, shallower for the front;
     /// while the front pair is two treads ahead (it has bounded twice since the rear last
     /// did), the rear pair also stands `rear_deeper` deeper, so that the back of the body
@@ -344,6 +386,9 @@ impl Behavior {
             Pair::Rear => (self.climb.bound_rear, Mode::BoundRear),
         };
         self.bound = Some(Bound::new(pair, config, self.climb.recover, self.last_toe));
+        for leg in Leg::ALL.into_iter().filter(|&l| pair.contains(l)) {
+            self.footing.reset(leg);
+        }
         match pair {
             Pair::Front => self.front_bounds += 1,
             Pair::Rear => self.rear_bounds += 1,
@@ -373,7 +418,7 @@ impl Behavior {
             let toe = if gait == GaitId::GroundTrot { leg_to_level(toe, pitch) } else { toe };
             let mut target = LegTarget::at(toe, trot.gains());
             if gait == GaitId::TreadTrot {
-                target.toe.y -= self.deeper(leg);
+                target.toe.y -= self.deeper(leg) + self.footing.extra(leg);
                 // From where the bound left the toe onto the triangle.
                 let s = t / (self.climb.tread_trot_blend_ms * 1e-3).max(1e-3);
                 target.toe = crate::legs::blend(self.bound_end[l], target.toe, s);
@@ -401,7 +446,11 @@ impl Behavior {
                 status.in_expected_flight[l] = u8::from(flying);
                 status.expect_touchdown_s[l] = td.unwrap_or(NO_TOUCHDOWN);
                 status.phase[l] = (t / bound.timeline().done).clamp(0.0, 1.0 - 1e-9);
-                bound.target(leg, t, self.deeper(leg))
+                let mut target = bound.target(leg, t, self.deeper(leg));
+                if bound.standing(leg, t) {
+                    target.toe.y -= self.footing.extra(leg);
+                }
+                target
             }
         }
     }

@@ -193,3 +193,33 @@ fn rearms_until_armed_and_after_a_latched_watchdog() {
     let out = b.step(&s, &Residuals::default(), 0);
     assert_eq!((out.command.rearm, out.command.arm), (1, 1), "the link stalled: re-arm");
 }
+
+#[test]
+fn a_supporting_leg_without_load_reaches_deeper_and_a_loaded_one_does_not() {
+    let (robot, gait) = configs();
+    let mut b = Behavior::new(&robot, &gait, Task::Climb).unwrap();
+    let none = Residuals::default();
+    let stand_ms = gait.climb.stand_ms as u64;
+    for ms in 0..=stand_ms {
+        b.step(&state(&robot, &gait, ms), &none, 0);
+    }
+    let stair = detection(DetectionKind::Stair, Leg::FrontLeft, 1, 0.6);
+    let start = stand_ms + 1;
+    b.step(&state(&robot, &gait, start), &stair, 0);
+    assert_eq!(b.mode(), Mode::BoundFront);
+    // The rear pair supports: rear-left carries 30 N, rear-right nothing (its tread is lower).
+    let mut loads = stair;
+    loads.toe_force[2 * Leg::RearLeft.index() + 1] = 30.0;
+    let f = gait.climb.footing;
+    let ms = (f.grace_ms + 100.0) as u64;
+    for k in 1..=ms {
+        b.step(&state(&robot, &gait, start + k), &loads, 0);
+    }
+    assert_eq!(b.mode(), Mode::BoundFront);
+    let reach = b.footing().extra(Leg::RearRight);
+    let want = f.reach_rate * 0.1;
+    assert!((reach - want).abs() < 2e-3 * f.reach_rate + 1e-9, "{reach} vs {want}");
+    assert_eq!(b.footing().extra(Leg::RearLeft), 0.0);
+    // The bounding pair's extras start from nothing at the bound.
+    assert_eq!(b.footing().extra(Leg::FrontLeft), 0.0);
+}

@@ -238,6 +238,12 @@ impl Validate for ClimbConfig {
             c.within(&key(name), m, -0.2, 0.2);
         }
         c.within(&key("lift"), r.lift, 0.0, 0.1);
+        let f = &self.footing;
+        c.within("climb.footing.min_load_n", f.min_load_n, 0.0, 500.0);
+        c.within("climb.footing.grace_ms", f.grace_ms, 0.0, 10_000.0);
+        c.within("climb.footing.reach_rate", f.reach_rate, 0.0, 5.0);
+        c.within("climb.footing.relax_rate", f.relax_rate, 0.0, 5.0);
+        c.within("climb.footing.max_extra", f.max_extra, 0.0, 0.15);
     }
 }
 
@@ -297,6 +303,8 @@ pub struct ClimbConfig {
     pub bound_rear: BoundConfig,
     /// Stepping over an obstacle met in a bound's swing (paper III.C).
     pub recover: RecoverConfig,
+    /// Standing legs reaching down for ground their toes did not find.
+    pub footing: FootingConfig,
     /// Trot on the tread between bounds (paper III.D): at most this long, ms, before the next
     /// front bound; a stair contact of a front leg ends it sooner.
     pub tread_trot_max_ms: f64,
@@ -367,6 +375,21 @@ pub struct BoundConfig {
     /// PD gains of the bounding legs during the bound.
     pub kp: f64,
     pub kd: f64,
+}
+
+/// Footing (beyond the paper): a leg meant to stand whose toe has carried less than
+/// `min_load_n` (the momentum observer's estimate, level frame) for longer than `grace_ms`
+/// reaches deeper at `reach_rate` m/s, at most `max_extra` m below its target; once loaded it
+/// comes back at `relax_rate` m/s. A foot on an obstacle holds its side of the body up, and
+/// its partner would otherwise stand in the air.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FootingConfig {
+    pub min_load_n: f64,
+    pub grace_ms: f64,
+    pub reach_rate: f64,
+    pub relax_rate: f64,
+    pub max_extra: f64,
 }
 
 /// Obstacle recovery: the leg that hit retracts and swings over it while the other diagonal

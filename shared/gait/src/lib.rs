@@ -19,8 +19,8 @@ pub mod triangle;
 pub mod trot;
 
 pub use config::{
-    BoundConfig, ClimbConfig, GaitConfig, PdConfig, RecoverConfig, StairDetectionConfig,
-    TreadTrotConfig, TrotConfig,
+    BoundConfig, ClimbConfig, FootingConfig, GaitConfig, PdConfig, RecoverConfig,
+    StairDetectionConfig, TreadTrotConfig, TrotConfig,
 };
 pub use leg::Leg;
 pub mod ramp;
