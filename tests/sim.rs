@@ -215,6 +215,54 @@ fn in_process_run_is_deterministic_and_writes_its_summary() {
 }
 
 #[test]
+fn in_process_host_stalls_are_simulated_and_reported() {
+    let _slot = realtime_slot();
+    let dir = TempDir::new("sim-stalls");
+    let args = |rate: &str| {
+        vec![
+            "--in-process".to_string(),
+            "--scenario".into(),
+            flat(),
+            "--seconds".into(),
+            "3".into(),
+            "--seed".into(),
+            "5".into(),
+            "--observer-config".into(),
+            observer_config(),
+            "--host-stall-rate".into(),
+            rate.into(),
+            "--host-stall-max-ms".into(),
+            "12".into(),
+        ]
+    };
+    let a: Vec<String> = args("0.01");
+    let out = sim(&dir.0, &a.iter().map(String::as_str).collect::<Vec<_>>());
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let s = summary(&dir);
+    check_shape(&s);
+    let st = &s["loop"]["host_stalls"];
+    assert_eq!((st["rate"].as_f64(), st["max_ms"].as_u64()), (Some(0.01), Some(12)), "{st}");
+    let (stalls, cycles) = (st["stalls"].as_u64().unwrap(), st["stalled_cycles"].as_u64().unwrap());
+    // About 1 % of ~2500 running cycles, each 2–12 cycles long.
+    assert!((10..=60).contains(&stalls), "{stalls} stalls");
+    assert!((2 * stalls..=12 * stalls).contains(&cycles), "{cycles} cycles in {stalls} stalls");
+    // Stalls longer than the 5 ms command timeout: the gateway zeroed commands, as the process
+    // does.
+    assert!(s["link"]["gateway"]["commands_zeroed_by_timeout"].as_u64().unwrap() > 0, "{s}");
+    // Only in process, and within range.
+    let dir = TempDir::new("sim-stalls-refused");
+    for (extra, why) in [
+        (vec!["--host-stall-rate", "0.01"], "needs --in-process"),
+        (vec!["--in-process", "--host-stall-rate", "0.9"], "allowed: 0 to 0.5"),
+    ] {
+        let out = sim(&dir.0, &extra);
+        assert!(!out.status.success());
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains(why), "{err}");
+    }
+}
+
+#[test]
 fn a_failing_child_is_named_and_nothing_is_left_behind() {
     let _slot = realtime_slot();
     let dir = TempDir::new("sim-fail");

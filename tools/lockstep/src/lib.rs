@@ -15,12 +15,14 @@
 //! So the controller's command acts one tick after the state it was computed from, as with
 //! the processes, where the gateway answers each state frame with the newest command on the
 //! bus. The byte path is the real one (encode, COBS, CRC, decode), so link faults of the
-//! scenario behave as over the pseudo-terminal.
+//! scenario behave as over the pseudo-terminal. [`Stalling`] adds the host's scheduling
+//! stalls, deterministically, for what the processes see on a busy machine.
 
 mod controller;
 mod harness;
 mod runtime;
 mod scheduled;
+mod stalls;
 
 pub use controller::{Controller, StandingPd};
 pub use harness::{Harness, HarnessError, Step, COMPUTE_NS, FRAME_IN_NS};
@@ -29,3 +31,4 @@ pub use scheduled::{
     hold_body_for_free_swing, ScheduledError, ScheduledTrot, TrotSchedule, DETECTIONS_RESERVED,
     FREE_SWING_HEIGHT_M, MAX_COMMAND_LAG,
 };
+pub use stalls::{HostStalls, Stalling};

@@ -44,8 +44,8 @@
 //! of behavior + observer is measured around the controller's step, inside the harness loop.
 
 use crate::summary::{
-    fall_reason, human, truth_record, DetectionRecord, GatewayCounters, Latency, LinkSummary,
-    LoopStats, ModeChangeRecord, Outcome, Summary,
+    fall_reason, human, truth_record, DetectionRecord, GatewayCounters, HostStallStats, Latency,
+    LinkSummary, LoopStats, ModeChangeRecord, Outcome, Summary,
 };
 use anyhow::{anyhow, bail, Context};
 use clap::Args;
@@ -58,7 +58,7 @@ use proprio_gait::GaitConfig;
 use proprio_gateway::config::GatewayConfig;
 use proprio_gateway::latency::Histogram;
 use proprio_gateway::Limits;
-use proprio_lockstep::{Controller, Harness, Runtime};
+use proprio_lockstep::{Controller, Harness, HostStalls, Runtime, Stalling};
 use proprio_observer::ObserverConfig;
 use proprio_recording::{Overflow, Recorder, RecorderConfig, RecorderStats};
 use proprio_sim::Scenario;
@@ -122,6 +122,15 @@ pub struct SimArgs {
     /// Simulated seconds to run (default: the scenario's [run] duration_s).
     #[arg(long)]
     pub seconds: Option<f64>,
+    /// With --in-process: the probability per ms that the host stalls the controller (it is
+    /// not stepped, and the gateway answers with its last command until that is stale), as a
+    /// busy machine does to the processes. 0 to 0.5.
+    #[arg(long, default_value_t = 0.0)]
+    pub host_stall_rate: f64,
+    /// With --in-process: the longest such stall, ms (each lasts 2 to this, uniformly). 2 to
+    /// 1000.
+    #[arg(long, default_value_t = 8)]
+    pub host_stall_max_ms: u64,
     #[command(flatten)]
     pub services: ServiceArgs,
 }
@@ -167,6 +176,8 @@ pub fn run_robot(args: &RunArgs) -> anyhow::Result<()> {
         in_process: false,
         seed: None,
         seconds: None,
+        host_stall_rate: 0.0,
+        host_stall_max_ms: 8,
         services: args.services.clone(),
     };
     let plan = Plan {
@@ -219,6 +230,19 @@ pub fn run(args: &SimArgs) -> anyhow::Result<()> {
         if !(s > 0.0 && s.is_finite() && s <= 86_400.0) {
             bail!("--seconds {s} is out of range (allowed: > 0 and <= 86400)");
         }
+    }
+    let rate = args.host_stall_rate;
+    if !(0.0..=0.5).contains(&rate) {
+        bail!("--host-stall-rate {rate} is out of range (allowed: 0 to 0.5)");
+    }
+    if !(2..=1000).contains(&args.host_stall_max_ms) {
+        bail!(
+            "--host-stall-max-ms {} is out of range (allowed: 2 to 1000)",
+            args.host_stall_max_ms
+        );
+    }
+    if rate > 0.0 && !args.in_process {
+        bail!("--host-stall-rate needs --in-process (the processes stall by themselves)");
     }
     let scenario = Scenario::load(&args.scenario)?;
     let seed = args.seed.unwrap_or(scenario.run.seed);
@@ -277,12 +301,19 @@ fn outcome(s: &Scenario, climbed: u32, fell: Option<String>, mode: Mode) -> Outc
 // ---------------------------------------------------------------------------------------------
 // In-process
 
-/// The runtime with its compute time measured around each step.
+/// The runtime with its compute time measured around each step, behind the simulated host
+/// stalls (`--host-stall-rate`; none by default).
 struct Timed {
-    inner: Runtime,
+    inner: Stalling<Runtime>,
     compute: Histogram,
     cycles: u64,
     missed: u64,
+}
+
+impl Timed {
+    fn rt(&self) -> &Runtime {
+        &self.inner.inner
+    }
 }
 
 impl Controller for Timed {
@@ -310,7 +341,9 @@ fn run_in_process(args: &SimArgs, plan: &Plan, stop: &AtomicBool) -> anyhow::Res
     };
     let runtime = Runtime::new(&robot, &observer, &gait, task_of(&plan.scenario))
         .context("cannot build the runtime")?;
-    let timed = Timed { inner: runtime, compute: Histogram::new(), cycles: 0, missed: 0 };
+    let stalls = HostStalls { rate: args.host_stall_rate, max_ms: args.host_stall_max_ms };
+    let inner = Stalling::new(runtime, stalls, plan.seed);
+    let timed = Timed { inner, compute: Histogram::new(), cycles: 0, missed: 0 };
     let mut h = Harness::new(&robot, &plan.scenario, Some(plan.seed), limits, timed)
         .context("cannot build the lockstep harness")?;
     let rec = Recorder::create(
@@ -338,7 +371,7 @@ fn run_in_process(args: &SimArgs, plan: &Plan, stop: &AtomicBool) -> anyhow::Res
             rec.state(last_board_ns, s);
         }
         if let Some(c) = &command {
-            let rt = &h.controller().inner;
+            let rt = h.controller().rt();
             rec.command(last_board_ns, c);
             rec.behavior(last_board_ns, rt.status());
             rec.residuals(last_board_ns, rt.residuals());
@@ -346,7 +379,7 @@ fn run_in_process(args: &SimArgs, plan: &Plan, stop: &AtomicBool) -> anyhow::Res
         if h.now_ns() % 100_000_000 == 0 {
             rec.link(h.now_ns(), &h.link().health(true));
         }
-        let rt = &h.controller().inner;
+        let rt = h.controller().rt();
         for d in &rt.detections()[seen_detections..] {
             rec.detection((d.t_s * 1e9) as u64, d);
             let r = DetectionRecord::from_detection(d);
@@ -389,7 +422,7 @@ fn run_in_process(args: &SimArgs, plan: &Plan, stop: &AtomicBool) -> anyhow::Res
         .filter_map(|v| truth_record(&v))
         .collect();
     let t = h.controller();
-    let rt = &t.inner;
+    let rt = t.rt();
     let board = serde_json::to_value(h.board().counters())?;
     Ok(Summary {
         scenario: args.scenario.display().to_string(),
@@ -415,6 +448,12 @@ fn run_in_process(args: &SimArgs, plan: &Plan, stop: &AtomicBool) -> anyhow::Res
             cycles: t.cycles,
             missed_deadlines: t.missed,
             frame_in_to_out_us: t.compute.stats().into(),
+            host_stalls: (args.host_stall_rate > 0.0).then_some(HostStallStats {
+                rate: args.host_stall_rate,
+                max_ms: args.host_stall_max_ms,
+                stalls: t.inner.count,
+                stalled_cycles: t.inner.cycles,
+            }),
         },
         link: LinkSummary { gateway: GatewayCounters::from_health(&h.link().health(true)), board },
     })
@@ -1005,6 +1044,7 @@ fn summarise_processes(
             cycles: behavior["cycles"].as_u64().unwrap_or(0),
             missed_deadlines: missed,
             frame_in_to_out_us: Latency::from_json(&gateway["frame_in_to_out_us"]),
+            host_stalls: None,
         },
         link: LinkSummary {
             gateway: GatewayCounters::from_json(&gateway),

@@ -114,6 +114,20 @@ pub struct LoopStats {
     /// controller's step). Multi-process: the gateway's state frame in → command frame out.
     /// Microseconds.
     pub frame_in_to_out_us: Latency,
+    /// In-process with `--host-stall-rate`: the simulated host stalls (absent otherwise).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub host_stalls: Option<HostStallStats>,
+}
+
+/// The host stalls an in-process run simulated.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct HostStallStats {
+    /// `--host-stall-rate` and `--host-stall-max-ms`.
+    pub rate: f64,
+    pub max_ms: u64,
+    /// Stalls, and the cycles they took (the controller not stepped).
+    pub stalls: u64,
+    pub stalled_cycles: u64,
 }
 
 /// Quantiles of a latency, µs (from a fixed-bin histogram: quantiles are bin edges).
