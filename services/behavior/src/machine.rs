@@ -336,14 +336,16 @@ impl Behavior {
     /// (the hips are 1.5 treads apart), which alone would pitch the body up to 45°.
     fn update_posture(&mut self, pitch: f64) {
         let c = &self.climb;
-        let on_stairs = matches!(
-            self.mode,
-            Mode::BoundFront | Mode::BoundRear | Mode::Recover | Mode::TreadTrot
-        );
+        let on_stairs = self.on_stairs();
         let over = (pitch - c.pitch_max_deg.to_radians()).max(0.0);
         let goal = if on_stairs { (c.posture_gain * over).min(c.posture_max) } else { 0.0 };
         let a = (1e-3 / (c.posture_tau_ms * 1e-3).max(1e-3)).min(1.0);
         self.posture += a * (goal - self.posture);
+    }
+
+    /// Whether the robot is climbing: between the first bound and the exit.
+    fn on_stairs(&self) -> bool {
+        matches!(self.mode, Mode::BoundFront | Mode::BoundRear | Mode::Recover | Mode::TreadTrot)
     }
 
     /// The footing on the stairs (see [`crate::footing`]) from the momentum observer's toe
@@ -351,10 +353,7 @@ impl Behavior {
     fn update_footing(&mut self, t: f64, pitch: f64, residuals: &Residuals) {
         let dt = (t - self.last_t).clamp(0.0, 0.01);
         self.last_t = t;
-        let on_stairs = matches!(
-            self.mode,
-            Mode::BoundFront | Mode::BoundRear | Mode::Recover | Mode::TreadTrot
-        );
+        let on_stairs = self.on_stairs();
         if on_stairs {
             let load = std::array::from_fn(|l| {
                 let f = Vec2::new(residuals.toe_force[2 * l], residuals.toe_force[2 * l + 1]);
