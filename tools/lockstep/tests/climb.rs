@@ -131,7 +131,7 @@ fn a_battery_sagging_from_16_8_to_14_volts_still_climbs() {
 }
 
 #[test]
-fn the_brick_is_an_obstacle_on_the_right_leg_that_hit_it_and_the_robot_recovers() {
+fn the_brick_is_an_obstacle_on_the_right_leg_that_hit_it_and_the_robot_recovers_to_the_top() {
     let obstacle = scenario("stairs-obstacle");
     let mut h = harness(&obstacle);
     let mut hit = None;
@@ -145,7 +145,7 @@ fn the_brick_is_an_obstacle_on_the_right_leg_that_hit_it_and_the_robot_recovers(
                 _ => None,
             });
         }
-        if h.world().fell().is_some() {
+        if h.world().fell().is_some() || h.controller().behavior().mode() == Mode::Done {
             break;
         }
     }
@@ -165,10 +165,12 @@ fn the_brick_is_an_obstacle_on_the_right_leg_that_hit_it_and_the_robot_recovers(
     let changes = h.controller().changes();
     let recover = changes.iter().position(|c| c.to == Mode::Recover).expect("a recovery");
     assert_eq!(changes[recover].leg.map(|l| l.index() as u8), Some(leg));
-    // The bound completes after the recovery and the climb goes on: a further bound starts
-    // after it, and the robot stands on the tread above the one it was on.
+    // The bound completes after the recovery and the climb goes on to the top (for this
+    // scenario's seed; 29 of seeds 1-40 do, see the README).
     assert!(changes[recover + 1..]
         .iter()
         .any(|c| matches!(c.to, Mode::BoundFront | Mode::BoundRear)));
-    assert!(h.world().stairs_climbed() >= 2, "climbed {}", h.world().stairs_climbed());
+    assert!(h.world().fell().is_none(), "fell: {:?}", h.world().fell());
+    assert_eq!(h.world().stairs_climbed(), 10);
+    assert_eq!(h.controller().behavior().mode(), Mode::Done);
 }
