@@ -301,19 +301,19 @@ fn outcome(s: &Scenario, climbed: u32, fell: Option<String>, mode: Mode) -> Outc
 // ---------------------------------------------------------------------------------------------
 // In-process
 
-/// The runtime with its compute time measured around each step, behind the simulated host
-/// stalls (`--host-stall-rate`; none by default).
+/// The runtime with its compute time measured around each step it takes. The harness runs it
+/// behind the simulated host stalls (`--host-stall-rate`; none by default), so that stalled
+/// cycles are neither timed nor counted.
 struct Timed {
-    inner: Stalling<Runtime>,
+    inner: Runtime,
     compute: Histogram,
     cycles: u64,
     missed: u64,
 }
 
-impl Timed {
-    fn rt(&self) -> &Runtime {
-        &self.inner.inner
-    }
+/// The runtime behind the stalls and the timing.
+fn rt(c: &Stalling<Timed>) -> &Runtime {
+    &c.inner.inner
 }
 
 impl Controller for Timed {
@@ -342,9 +342,9 @@ fn run_in_process(args: &SimArgs, plan: &Plan, stop: &AtomicBool) -> anyhow::Res
     let runtime = Runtime::new(&robot, &observer, &gait, task_of(&plan.scenario))
         .context("cannot build the runtime")?;
     let stalls = HostStalls { rate: args.host_stall_rate, max_ms: args.host_stall_max_ms };
-    let inner = Stalling::new(runtime, stalls, plan.seed);
-    let timed = Timed { inner, compute: Histogram::new(), cycles: 0, missed: 0 };
-    let mut h = Harness::new(&robot, &plan.scenario, Some(plan.seed), limits, timed)
+    let timed = Timed { inner: runtime, compute: Histogram::new(), cycles: 0, missed: 0 };
+    let controller = Stalling::new(timed, stalls, plan.seed);
+    let mut h = Harness::new(&robot, &plan.scenario, Some(plan.seed), limits, controller)
         .context("cannot build the lockstep harness")?;
     let rec = Recorder::create(
         plan.out.join("recording.mcap"),
@@ -371,7 +371,7 @@ fn run_in_process(args: &SimArgs, plan: &Plan, stop: &AtomicBool) -> anyhow::Res
             rec.state(last_board_ns, s);
         }
         if let Some(c) = &command {
-            let rt = h.controller().rt();
+            let rt = rt(h.controller());
             rec.command(last_board_ns, c);
             rec.behavior(last_board_ns, rt.status());
             rec.residuals(last_board_ns, rt.residuals());
@@ -379,7 +379,7 @@ fn run_in_process(args: &SimArgs, plan: &Plan, stop: &AtomicBool) -> anyhow::Res
         if h.now_ns() % 100_000_000 == 0 {
             rec.link(h.now_ns(), &h.link().health(true));
         }
-        let rt = h.controller().rt();
+        let rt = rt(h.controller());
         for d in &rt.detections()[seen_detections..] {
             rec.detection((d.t_s * 1e9) as u64, d);
             let r = DetectionRecord::from_detection(d);
@@ -421,8 +421,8 @@ fn run_in_process(args: &SimArgs, plan: &Plan, stop: &AtomicBool) -> anyhow::Res
         .filter_map(|e| serde_json::to_value(e).ok())
         .filter_map(|v| truth_record(&v))
         .collect();
-    let t = h.controller();
-    let rt = t.rt();
+    let stalled = h.controller();
+    let (t, rt) = (&stalled.inner, rt(stalled));
     let board = serde_json::to_value(h.board().counters())?;
     Ok(Summary {
         scenario: args.scenario.display().to_string(),
@@ -451,8 +451,8 @@ fn run_in_process(args: &SimArgs, plan: &Plan, stop: &AtomicBool) -> anyhow::Res
             host_stalls: (args.host_stall_rate > 0.0).then_some(HostStallStats {
                 rate: args.host_stall_rate,
                 max_ms: args.host_stall_max_ms,
-                stalls: t.inner.count,
-                stalled_cycles: t.inner.cycles,
+                stalls: stalled.count,
+                stalled_cycles: stalled.cycles,
             }),
         },
         link: LinkSummary { gateway: GatewayCounters::from_health(&h.link().health(true)), board },
