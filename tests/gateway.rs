@@ -95,7 +95,8 @@ fn killed_command_source_gives_zero_pwm_within_the_command_timeout() {
     holder_cmd.args(["hold", "--prefix", &prefix]).arg("--robot").arg(config("robot.toml"));
     let mut holder = Some(Proc::spawn("hold", holder_cmd));
 
-    let timeout_ns = 5_000_000u64; // gateway.toml's safety.command_timeout_ms
+    let gw: proprio_gateway::GatewayConfig = proprio_config::load(config("gateway.toml")).unwrap();
+    let timeout_ns = (gw.safety.command_timeout_ms * 1e6) as u64;
     let mut received_ns = std::collections::HashMap::new();
     let mut last_computed = 0u64;
     // The newest state a command was computed from (this board's clock: seq ms).

@@ -246,7 +246,7 @@ fn in_process_host_stalls_are_simulated_and_reported() {
     // About 1 % of ~2500 running cycles, each 2–12 cycles long.
     assert!((10..=60).contains(&stalls), "{stalls} stalls");
     assert!((2 * stalls..=12 * stalls).contains(&cycles), "{cycles} cycles in {stalls} stalls");
-    // Stalls longer than the 5 ms command timeout: the gateway zeroed commands, as the process
+    // Stalls longer than the 10 ms command timeout: the gateway zeroed commands, as the process
     // does.
     assert!(s["link"]["gateway"]["commands_zeroed_by_timeout"].as_u64().unwrap() > 0, "{s}");
     // Only in process, and within range.

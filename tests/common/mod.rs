@@ -124,7 +124,7 @@ pub fn read_line_starting(stdout: ChildStdout, prefix: &str) -> (String, BufRead
 }
 
 /// Held while a test runs a real-time system (a 1 kHz board, gateway and command source).
-/// These tests check deadlines — the board's 50 ms watchdog, the 5 ms command timeout — and a
+/// These tests check deadlines — the board's 50 ms watchdog, the command timeout — and a
 /// 2-core machine cannot run several such systems at once without missing them, so they take
 /// turns, across test binaries too (an advisory `flock` on a file in the temp directory).
 pub struct RealtimeSlot(#[allow(dead_code)] std::fs::File);

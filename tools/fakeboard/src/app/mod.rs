@@ -25,7 +25,7 @@ use reader::ReaderCounters;
 
 const TICK_NS: u64 = TICK_US * 1000;
 /// How far behind the board catches up tick after tick before its clock slips. Well inside
-/// the gateway's command timeout (5 ms by default): ticks raced back-to-back are ticks the
+/// the gateway's command timeout (10 ms by default): ticks raced back-to-back are ticks the
 /// host has no time to answer.
 const MAX_CATCH_UP_NS: u64 = 2 * TICK_NS;
 /// Inbound messages buffered between ticks; a host sends about one per tick.
