@@ -102,6 +102,9 @@ pub struct ServiceArgs {
     pub no_realtime: bool,
 }
 
+/// `--host-stall-max-ms` unless given, ms.
+const HOST_STALL_MAX_MS: u64 = 8;
+
 /// `proprio sim` arguments.
 #[derive(Args, Debug, Clone)]
 pub struct SimArgs {
@@ -129,7 +132,7 @@ pub struct SimArgs {
     pub host_stall_rate: f64,
     /// With --in-process: the longest such stall, ms (each lasts 2 to this, uniformly). 2 to
     /// 1000.
-    #[arg(long, default_value_t = 8)]
+    #[arg(long, default_value_t = HOST_STALL_MAX_MS)]
     pub host_stall_max_ms: u64,
     #[command(flatten)]
     pub services: ServiceArgs,
@@ -177,7 +180,7 @@ pub fn run_robot(args: &RunArgs) -> anyhow::Result<()> {
         seed: None,
         seconds: None,
         host_stall_rate: 0.0,
-        host_stall_max_ms: 8,
+        host_stall_max_ms: HOST_STALL_MAX_MS,
         services: args.services.clone(),
     };
     let plan = Plan {
