@@ -168,6 +168,111 @@ fn multi_process_run_on_flat_ground_writes_its_summary() {
     assert!(processes_mentioning(&prefix).is_empty(), "{:?}", processes_mentioning(&prefix));
 }
 
+/// SIGCONTs a stopped process when dropped, so a failing test leaves nothing stopped.
+struct Stopped(i32);
+
+impl Stopped {
+    fn new(pid: i32) -> Self {
+        // SAFETY: kill(2) on a pid this test found under its own unique prefix.
+        assert_eq!(unsafe { libc::kill(pid, libc::SIGSTOP) }, 0, "cannot stop {pid}");
+        Stopped(pid)
+    }
+}
+
+impl Drop for Stopped {
+    fn drop(&mut self) {
+        // SAFETY: as in `new`.
+        unsafe { libc::kill(self.0, libc::SIGCONT) };
+    }
+}
+
+/// The pid of the one process whose command line has all of `needles`, waiting for it.
+fn pid_of(needles: &[&str], within: Duration) -> i32 {
+    let end = std::time::Instant::now() + within;
+    loop {
+        let found: Vec<String> = processes_mentioning(needles[0])
+            .into_iter()
+            .filter(|p| needles.iter().all(|n| p.contains(n)))
+            .collect();
+        if let [one] = found.as_slice() {
+            return one.split(':').next().unwrap().parse().unwrap();
+        }
+        assert!(std::time::Instant::now() < end, "no single process with {needles:?}: {found:?}");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+/// A multi-process run on flat ground whose behavior process is stopped (SIGSTOP) for
+/// 200 ms once the board ticks: the board's counters and the gateway's timeouts.
+fn run_with_a_stopped_behavior(extra: &[&str]) -> (Value, Value) {
+    let dir = TempDir::new("sim-pace");
+    let prefix = unique_prefix("sim-pace");
+    let child = proprio()
+        .arg("sim")
+        .args(["--robot", &config("robot.toml").display().to_string()])
+        .args(["--gait", &config("gait.toml").display().to_string()])
+        .args(["--gateway-config", &config("gateway.toml").display().to_string()])
+        .args(["--observer-config", &observer_config(), "--scenario", &flat()])
+        .args(["--seconds", "3", "--prefix", &prefix, "--out"])
+        .arg(&dir.0)
+        .args(extra)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    /// Interrupts and reaps `proprio sim` if the test fails before it exits.
+    struct Reap(Option<std::process::Child>);
+    impl Drop for Reap {
+        fn drop(&mut self) {
+            if let Some(mut child) = self.0.take() {
+                // SAFETY: SIGINT to our own unreaped child; `proprio sim` stops its children.
+                unsafe { libc::kill(child.id() as i32, libc::SIGINT) };
+                let _ = child.wait();
+            }
+        }
+    }
+    let mut child = Reap(Some(child));
+    // Every child's command line names its report in the run's own directory.
+    let run_dir = dir.0.display().to_string();
+    let behavior = pid_of(&[&run_dir, " behavior "], Duration::from_secs(60));
+    // The board starts once the behavior is ready; give the gateway a second to link up.
+    pid_of(&[&run_dir, " fakeboard "], Duration::from_secs(60));
+    std::thread::sleep(Duration::from_secs(1));
+    {
+        let _stopped = Stopped::new(behavior);
+        std::thread::sleep(Duration::from_millis(200));
+    }
+    let status = child.0.take().unwrap().wait().unwrap();
+    assert!(status.success(), "proprio sim failed: {status}");
+    let board: Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path("board.json")).unwrap()).unwrap();
+    let s = summary(&dir);
+    (board["board"].clone(), s["link"]["gateway"].clone())
+}
+
+#[test]
+fn the_simulated_world_waits_for_a_stopped_host_unless_told_not_to() {
+    let _slot = realtime_slot();
+    // Paced (the default): the board holds its tick while the behavior is stopped, so no
+    // command goes stale by the board's clock and the world does not move under none.
+    let (board, gateway) = run_with_a_stopped_behavior(&[]);
+    let p = &board["host_pacing"];
+    assert!(p["pauses"].as_u64().unwrap() >= 1, "{board}");
+    let max = p["max_pause_us"].as_u64().unwrap();
+    assert!(max >= 150_000, "the longest hold {max} µs should cover the 200 ms stop: {board}");
+    assert_eq!(p["gave_up"], 0, "{board}");
+    assert_eq!(board["ticks"], 3000, "the run still lasts 3 s of board time");
+    let zeroed = gateway["commands_zeroed_by_timeout"].as_u64().unwrap();
+    // Only the replies before the behavior's first command (the board starts first).
+    assert!(zeroed < 20, "{zeroed} commands zeroed: {gateway}");
+
+    // Free-running: the world goes on for 200 ms under a command that goes stale.
+    let (board, gateway) = run_with_a_stopped_behavior(&["--no-host-pacing"]);
+    assert_eq!(board["host_pacing"]["pauses"], 0, "{board}");
+    let zeroed = gateway["commands_zeroed_by_timeout"].as_u64().unwrap();
+    assert!(zeroed >= 100, "only {zeroed} commands zeroed in a 200 ms stop: {gateway}");
+}
+
 #[test]
 fn in_process_run_is_deterministic_and_writes_its_summary() {
     // Not real time, but busy: it would starve a real-time test of the CPU.

@@ -341,6 +341,11 @@ impl Board {
         self.counters.late_ticks += n;
     }
 
+    /// The shell's host-pacing counters so far, for the report.
+    pub fn note_pacing(&mut self, counters: crate::PaceCounters) {
+        self.counters.host_pacing = counters;
+    }
+
     /// True state of `leg`, model angles, at the current board time.
     pub fn truth_state(&self, leg: usize) -> LegState {
         self.physics.states()[leg]

@@ -14,6 +14,7 @@
 //! | [`sensors`]   | encoders (quantised, noisy), rates, supply, IMU        | frames and angles    |
 //! | [`faults`]    | corruption, drops, duplicates, garbage, stall          | —                    |
 //! | [`watchdog`]  | command timeout latch and arming                       | —                    |
+//! | [`pacing`]    | simulation only: the world waits for a stalled host    | —                    |
 //! | [`config`]    | board settings, truth scaling, initial pose            | Table I              |
 //! | [`report`]    | counters, JSON report, sent-frame log                  | —                    |
 //! | `proprio_sim::rng` | the seeded noise source, shared with the world | — |
@@ -33,6 +34,7 @@ pub mod app;
 pub mod board;
 pub mod config;
 pub mod faults;
+pub mod pacing;
 pub mod physics;
 pub mod report;
 pub mod sensors;
@@ -41,6 +43,7 @@ pub mod watchdog;
 pub use board::{Board, Inbound, Tick, TickEvents, MAX_FRAMES_PER_TICK, TICK_US};
 pub use config::{parse_truth, BoardConfig, BoardError, InitialPose, TruthScale, TRUTH_KEYS};
 pub use faults::{FaultConfig, Stall, MAX_GARBAGE};
+pub use pacing::{Hold, PaceCounters, PaceRule, Pacing};
 pub use report::{
     BoardCounters, LinkCounters, Report, RxCounters, SentFrame, SentLog, WorldRecord,
 };

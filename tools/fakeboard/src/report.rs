@@ -58,6 +58,8 @@ pub struct BoardCounters {
     pub late_ticks: u64,
     /// The receive side's decoder counters (command decode errors etc.).
     pub rx: RxCounters,
+    /// Ticks the binary held back for a lagging host (`--pace-prefix`; [`crate::pacing`]).
+    pub host_pacing: crate::PaceCounters,
 }
 
 /// [`DecoderStats`] of the board's receiver, as a serialisable record.

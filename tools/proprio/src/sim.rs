@@ -10,8 +10,10 @@
 //! 2. **children** (main thread starts them; one pump thread per output pipe): from this same
 //!    executable, in order, each only once the previous one is up — `proprio observer` and
 //!    `proprio behavior` (up when they trace `… ready`: they only wait for states then), then
-//!    `proprio fakeboard --scenario F --seed N --seconds D --truth-log DIR/truth.jsonl` on a
-//!    pseudo-terminal (its first stdout line `PTY <path>` says where) and
+//!    `proprio fakeboard --scenario F --seed N --seconds D --truth-log DIR/truth.jsonl
+//!    --pace-prefix P` on a pseudo-terminal (its first stdout line `PTY <path>` says where;
+//!    without `--pace-prefix` under `--no-host-pacing`: the board then does not wait for a
+//!    lagging host, see `proprio_fakeboard::pacing`) and
 //!    `proprio gateway --port <path>`, all under the prefix and each with
 //!    `--report DIR/<name>.json`. (The board's clock runs from its start with the motors
 //!    unpowered until the gateway links up; starting it last keeps that short.) Every line a child writes is streamed to the terminal
@@ -134,6 +136,12 @@ pub struct SimArgs {
     /// 1000.
     #[arg(long, default_value_t = HOST_STALL_MAX_MS)]
     pub host_stall_max_ms: u64,
+    /// Multi-process: let the simulated world run on whatever the host's lag. By default the
+    /// simulated board holds its next tick while the host's newest command is more than
+    /// 5 ms behind (up to 1 s), so that a stall of this machine's processes — not the robot's —
+    /// does not topple the robot; `link.board.host_pacing` counts the holds.
+    #[arg(long, conflicts_with = "in_process")]
+    pub no_host_pacing: bool,
     #[command(flatten)]
     pub services: ServiceArgs,
 }
@@ -181,6 +189,8 @@ pub fn run_robot(args: &RunArgs) -> anyhow::Result<()> {
         seconds: None,
         host_stall_rate: 0.0,
         host_stall_max_ms: HOST_STALL_MAX_MS,
+        // A real board is not paced.
+        no_host_pacing: true,
         services: args.services.clone(),
     };
     let plan = Plan {
@@ -824,23 +834,23 @@ fn run_processes(args: &SimArgs, plan: &Plan, stop: &AtomicBool) -> anyhow::Resu
     let pty = match &plan.port {
         Some(port) => port.display().to_string(),
         None => {
+            let mut board_args = vec![
+                os("--scenario"),
+                args.scenario.clone().into(),
+                os("--seed"),
+                os(&plan.seed.to_string()),
+                os("--seconds"),
+                os(&plan.duration_s.to_string()),
+                os("--truth-log"),
+                truth_log.clone().into(),
+            ];
+            if !args.no_host_pacing {
+                board_args.extend([os("--pace-prefix"), os(&prefix)]);
+            }
             let (tx, rx) = mpsc::channel();
             kids.push(Kid::start(
                 "board",
-                &common(
-                    "fakeboard",
-                    "board",
-                    &[
-                        os("--scenario"),
-                        args.scenario.clone().into(),
-                        os("--seed"),
-                        os(&plan.seed.to_string()),
-                        os("--seconds"),
-                        os(&plan.duration_s.to_string()),
-                        os("--truth-log"),
-                        truth_log.clone().into(),
-                    ],
-                ),
+                &common("fakeboard", "board", &board_args),
                 Some(tx),
                 Some(Arc::clone(&fell)),
                 !args.services.no_realtime,
@@ -1020,6 +1030,13 @@ fn summarise_processes(
     };
     let list = |v: &Value| v.as_array().cloned().unwrap_or_default();
     let counters = &board["board"];
+    // The board's own lateness (its clock slips when this machine stalls it) beside its counters.
+    let mut board_counters = counters.clone();
+    if let Some(obj) = board_counters.as_object_mut() {
+        for key in ["max_late_us", "clock_slips"] {
+            obj.insert(key.into(), board["link"][key].clone());
+        }
+    }
     let missed = counters["late_ticks"].as_u64().unwrap_or(0)
         + gateway["commands_zeroed_by_timeout"].as_u64().unwrap_or(0);
     let mut outcome = outcome(&plan.scenario, climbed, fell, Mode::Stand);
@@ -1049,10 +1066,7 @@ fn summarise_processes(
             frame_in_to_out_us: Latency::from_json(&gateway["frame_in_to_out_us"]),
             host_stalls: None,
         },
-        link: LinkSummary {
-            gateway: GatewayCounters::from_json(&gateway),
-            board: counters.clone(),
-        },
+        link: LinkSummary { gateway: GatewayCounters::from_json(&gateway), board: board_counters },
     })
 }
 

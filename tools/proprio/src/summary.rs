@@ -167,7 +167,9 @@ pub struct LinkSummary {
     pub gateway: GatewayCounters,
     /// The board's counters as its report writes them (`ticks`, `state_frames`,
     /// `frames_sent`, `frames_dropped`, `frames_corrupted`, `commands_ok`, `watchdog_trips`,
-    /// `watchdog_clears`, `late_ticks`, `rx` …; see `proprio_fakeboard::BoardCounters`).
+    /// `watchdog_clears`, `late_ticks`, `rx`, `host_pacing` …; see
+    /// `proprio_fakeboard::BoardCounters`), and from its link counters `max_late_us` and
+    /// `clock_slips`.
     pub board: Value,
 }
 
@@ -401,6 +403,16 @@ pub fn human(s: &Summary) -> String {
         "  link: {} frames ok, {} CRC errors, {} malformed, {} commands zeroed by timeout",
         g.frames_ok, g.crc_errors, g.malformed, g.commands_zeroed_by_timeout
     );
+    let p = &s.link.board["host_pacing"];
+    if let Some(n) = p["pauses"].as_u64().filter(|&n| n > 0) {
+        let ms = |key: &str| p[key].as_u64().unwrap_or(0) as f64 * 1e-3;
+        let _ = write!(
+            out,
+            "\n  host pacing: the world waited for the host {n} times, {:.0} ms in all, the longest {:.1} ms",
+            ms("paused_us"),
+            ms("max_pause_us")
+        );
+    }
     out
 }
 

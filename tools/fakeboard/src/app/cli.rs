@@ -2,7 +2,9 @@
 
 use std::path::PathBuf;
 
-use crate::{parse_truth, BoardConfig, FaultConfig, InitialPose, SensorConfig, Stall, TruthScale};
+use crate::{
+    parse_truth, BoardConfig, FaultConfig, InitialPose, PaceRule, SensorConfig, Stall, TruthScale,
+};
 use anyhow::{bail, Context, Result};
 use clap::Parser;
 use proprio_model::Vec2;
@@ -105,9 +107,35 @@ pub struct Args {
     /// Write a CSV line per frame tried: seq,board_time_us,corrupted,dropped,p0..p7,kind.
     #[arg(long, value_name = "PATH")]
     pub sent_log: Option<PathBuf>,
+    /// Simulation only: read the host's commands on the bus under this prefix and hold the
+    /// world's next tick while the host lags more than --pace-after-ms behind (a machine
+    /// stall the robot would not see; see `proprio_fakeboard::pacing`).
+    #[arg(long, value_name = "PREFIX")]
+    pub pace_prefix: Option<String>,
+    /// Host lag that still runs in real time, board ms (1–1000).
+    #[arg(long, value_name = "MS", default_value_t = PaceRule::default().after_ticks, requires = "pace_prefix")]
+    pub pace_after_ms: u64,
+    /// Longest hold of one tick, ms of wall time (1–60000); a host behind for longer is not
+    /// waited for again until it publishes a newer command.
+    #[arg(long, value_name = "MS", default_value_t = PaceRule::default().max_hold_ns / 1_000_000, requires = "pace_prefix")]
+    pub pace_max_ms: u64,
 }
 
 impl Args {
+    /// The host-pacing rule, if --pace-prefix asks for it.
+    pub fn pace_rule(&self) -> Result<Option<(String, PaceRule)>> {
+        let Some(prefix) = &self.pace_prefix else { return Ok(None) };
+        if !(1..=1000).contains(&self.pace_after_ms) {
+            bail!("--pace-after-ms {}: must be 1–1000 ms", self.pace_after_ms);
+        }
+        if !(1..=60_000).contains(&self.pace_max_ms) {
+            bail!("--pace-max-ms {}: must be 1–60000 ms", self.pace_max_ms);
+        }
+        let rule =
+            PaceRule { after_ticks: self.pace_after_ms, max_hold_ns: self.pace_max_ms * 1_000_000 };
+        Ok(Some((prefix.clone(), rule)))
+    }
+
     /// The board configuration these flags describe.
     pub fn board_config(&self) -> Result<BoardConfig> {
         if let Some(s) = self.seconds {

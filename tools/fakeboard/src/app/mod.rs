@@ -1,11 +1,13 @@
 //! The imperative shell around [`crate::Board`], run by `proprio-fakeboard` and
-//! `proprio fakeboard`: the serial
-//! port or pseudo-terminal, the reader thread, 1 kHz absolute deadlines, signals, tracing, the
-//! sent log and the exit report. All behaviour of the board itself lives in the library.
+//! `proprio fakeboard`: the serial port or pseudo-terminal, the reader thread, 1 kHz absolute
+//! deadlines, signals, tracing, the sent log and the exit report; with `--pace-prefix`, the
+//! host pacing's bus subscriber and wait after each tick (`app/pacer.rs`; the rule is
+//! [`crate::pacing`]). All behaviour of the board itself lives in the library.
 
 pub mod cli;
 mod clock;
 mod link;
+mod pacer;
 mod reader;
 
 use std::fs::File;
@@ -17,6 +19,7 @@ use std::time::Duration;
 use crate::{Board, SentLog, TICK_US};
 use anyhow::{Context, Result};
 use proprio_config::RobotConfig;
+use proprio_wire::Kind;
 use tracing::{debug, info, warn};
 
 pub use cli::Args;
@@ -38,6 +41,7 @@ const READ_TIMEOUT: Duration = Duration::from_millis(10);
 pub fn run(args: Args) -> Result<()> {
     let robot: RobotConfig = proprio_config::load(&args.robot)?;
     let config = args.board_config()?;
+    let pace = args.pace_rule()?;
     let mut board = Board::new(&robot, &config)?;
 
     let stop = Arc::new(AtomicBool::new(false));
@@ -107,6 +111,17 @@ pub fn run(args: Args) -> Result<()> {
         "fake board started"
     );
 
+    let mut pacer = match &pace {
+        Some((prefix, rule)) => {
+            info!(%prefix, after_ms = rule.after_ticks, max_ms = rule.max_hold_ns / 1_000_000,
+                "host pacing: the world waits for a host lagging further");
+            Some(pacer::HostPacer::open(prefix, *rule)?)
+        }
+        None => None,
+    };
+    // Sequence number of the newest state frame put on the wire, for the pacing.
+    let mut state_sent: Option<u64> = None;
+
     let ticks = args.ticks();
     let mut log_error = None;
     let mut stalled = false;
@@ -137,6 +152,9 @@ pub fn run(args: Args) -> Result<()> {
             info!(board_ms = tick.board_time_us / 1000, stalled, "stall injection");
         }
         link.send(tick.bytes, tick.frames, |f, on_wire| {
+            if f.kind == Kind::State && on_wire && !f.dropped {
+                state_sent = Some(u64::from(f.seq));
+            }
             if let Some(log) = sent_log.as_mut() {
                 let mut f = *f;
                 f.dropped |= !on_wire;
@@ -158,6 +176,13 @@ pub fn run(args: Args) -> Result<()> {
             }
         }
 
+        if let Some(p) = pacer.as_mut() {
+            if p.hold(state_sent, &stop)? > 0 {
+                // The world was paused: the next tick is a period after the host caught up.
+                next = clock::now_ns();
+            }
+            board.note_pacing(p.counters());
+        }
         next += TICK_NS;
         let now = clock::now_ns();
         if now < next {
