@@ -203,7 +203,8 @@ fn pid_of(needles: &[&str], within: Duration) -> i32 {
 }
 
 /// A multi-process run on flat ground whose behavior process is stopped (SIGSTOP) for
-/// 200 ms once the board ticks: the board's counters and the gateway's timeouts.
+/// 200 ms once the board ticks: the board's counters and the gateway's, after checking that
+/// the summary carries the pacing.
 fn run_with_a_stopped_behavior(extra: &[&str]) -> (Value, Value) {
     let dir = TempDir::new("sim-pace");
     let prefix = unique_prefix("sim-pace");
@@ -216,7 +217,7 @@ fn run_with_a_stopped_behavior(extra: &[&str]) -> (Value, Value) {
         .args(["--seconds", "3", "--prefix", &prefix, "--out"])
         .arg(&dir.0)
         .args(extra)
-        .stdout(std::process::Stdio::null())
+        .stdout(std::process::Stdio::piped())
         .stderr(std::process::Stdio::null())
         .spawn()
         .unwrap();
@@ -242,11 +243,15 @@ fn run_with_a_stopped_behavior(extra: &[&str]) -> (Value, Value) {
         let _stopped = Stopped::new(behavior);
         std::thread::sleep(Duration::from_millis(200));
     }
-    let status = child.0.take().unwrap().wait().unwrap();
-    assert!(status.success(), "proprio sim failed: {status}");
+    let out = child.0.take().unwrap().wait_with_output().unwrap();
+    assert!(out.status.success(), "proprio sim failed: {}", out.status);
     let board: Value =
         serde_json::from_str(&std::fs::read_to_string(dir.path("board.json")).unwrap()).unwrap();
     let s = summary(&dir);
+    assert_eq!(s["link"]["board"]["host_pacing"], board["board"]["host_pacing"]);
+    assert!(s["link"]["board"]["clock_slips"].is_u64(), "{s}");
+    let held = String::from_utf8_lossy(&out.stdout).contains("the world waited for the host");
+    assert_eq!(held, board["board"]["host_pacing"]["pauses"] != 0, "the human summary says so");
     (board["board"].clone(), s["link"]["gateway"].clone())
 }
 
