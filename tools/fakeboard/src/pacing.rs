@@ -77,10 +77,14 @@ impl Pacing {
     }
 
     /// Whether the next tick waits. `newest` is the `state_seq` of the host's newest command
-    /// (`None`: none yet), `sent` the sequence number of the newest state frame put on the
-    /// wire (`None`: none yet), `held_ns` how long this tick has waited so far.
+    /// (`None`: none yet; 0: a command computed from no state, which the gateway does not
+    /// judge by the board's clock either), `sent` the sequence number of the newest state
+    /// frame put on the wire (`None`: none yet), `held_ns` how long this tick has waited so
+    /// far.
     pub fn decide(&mut self, newest: Option<u64>, sent: Option<u64>, held_ns: u64) -> Hold {
-        let (Some(newest), Some(sent)) = (newest, sent) else { return Hold::Go };
+        let (Some(newest), Some(sent)) = (newest.filter(|&n| n != 0), sent) else {
+            return Hold::Go;
+        };
         match self.gave_up_on {
             Some(seq) if seq >= newest => return Hold::Go,
             Some(_) => self.gave_up_on = None,
@@ -128,6 +132,7 @@ mod tests {
         let mut p = pacing();
         assert_eq!(p.decide(None, Some(10), 0), Hold::Go, "no command yet");
         assert_eq!(p.decide(Some(9), None, 0), Hold::Go, "no state sent yet");
+        assert_eq!(p.decide(Some(0), Some(100), 0), Hold::Go, "a command from no state");
         assert_eq!(p.decide(Some(99), Some(100), 0), Hold::Go, "the normal one tick");
         assert_eq!(p.decide(Some(95), Some(100), 0), Hold::Go, "five ticks");
         assert_eq!(p.decide(Some(101), Some(100), 0), Hold::Go, "ahead: not lag");
