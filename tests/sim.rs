@@ -168,6 +168,9 @@ fn multi_process_run_on_flat_ground_writes_its_summary() {
     assert!(processes_mentioning(&prefix).is_empty(), "{:?}", processes_mentioning(&prefix));
 }
 
+/// How long the behavior process is stopped: well inside the board's 1 s longest hold.
+const STOP: Duration = Duration::from_millis(400);
+
 /// SIGCONTs a stopped process when dropped, so a failing test leaves nothing stopped.
 struct Stopped(i32);
 
@@ -203,7 +206,7 @@ fn pid_of(needles: &[&str], within: Duration) -> i32 {
 }
 
 /// A multi-process run on flat ground whose behavior process is stopped (SIGSTOP) for
-/// 200 ms once the board ticks: the board's counters and the gateway's, after checking that
+/// `STOP` once the board ticks: the board's counters and the gateway's, after checking that
 /// the summary carries the pacing.
 fn run_with_a_stopped_behavior(extra: &[&str]) -> (Value, Value) {
     let dir = TempDir::new("sim-pace");
@@ -241,7 +244,7 @@ fn run_with_a_stopped_behavior(extra: &[&str]) -> (Value, Value) {
     std::thread::sleep(Duration::from_secs(1));
     {
         let _stopped = Stopped::new(behavior);
-        std::thread::sleep(Duration::from_millis(200));
+        std::thread::sleep(STOP);
     }
     let out = child.0.take().unwrap().wait_with_output().unwrap();
     assert!(out.status.success(), "proprio sim failed: {}", out.status);
@@ -264,18 +267,20 @@ fn the_simulated_world_waits_for_a_stopped_host_unless_told_not_to() {
     let p = &board["host_pacing"];
     assert!(p["pauses"].as_u64().unwrap() >= 1, "{board}");
     let max = p["max_pause_us"].as_u64().unwrap();
-    assert!(max >= 150_000, "the longest hold {max} µs should cover the 200 ms stop: {board}");
+    // The board holds once the lag passes 5 ms.
+    assert!(max >= 300_000, "the longest hold {max} µs should cover the 400 ms stop: {board}");
     assert_eq!(p["gave_up"], 0, "{board}");
     assert_eq!(board["ticks"], 3000, "the run still lasts 3 s of board time");
     let zeroed = gateway["commands_zeroed_by_timeout"].as_u64().unwrap();
     // Only the replies before the behavior's first command (the board starts first).
     assert!(zeroed < 20, "{zeroed} commands zeroed: {gateway}");
 
-    // Free-running: the world goes on for 200 ms under a command that goes stale.
+    // Free-running: the world goes on under a command that goes stale after 10 ms (fewer
+    // ticks than the stop's 400 ms only if the machine stalls the board as well).
     let (board, gateway) = run_with_a_stopped_behavior(&["--no-host-pacing"]);
     assert_eq!(board["host_pacing"]["pauses"], 0, "{board}");
     let zeroed = gateway["commands_zeroed_by_timeout"].as_u64().unwrap();
-    assert!(zeroed >= 100, "only {zeroed} commands zeroed in a 200 ms stop: {gateway}");
+    assert!(zeroed >= 100, "only {zeroed} commands zeroed in a 400 ms stop: {gateway}");
 }
 
 #[test]
