@@ -5,8 +5,8 @@
 //! Every millisecond, in order (the same order as the processes, without their jitter):
 //! 1. the board ticks: it applies the command frames that arrived, advances the world 1 ms and
 //!    emits its bytes (state frame, hellos, injected faults) exactly as it would on the wire;
-//! 2. the gateway's [`Link`] decodes them at board time + [`FRAME_IN_NS`], maps raw → model
-//!    angles and yields the bus `State`;
+//! 2. the gateway's [`Link`](proprio_gateway::Link) decodes them at board time +
+//!    [`FRAME_IN_NS`], maps raw → model angles and yields the bus `State`;
 //! 3. the [`Controller`] (the services' step functions; until the behavior exists, a
 //!    [`StandingPd`]) computes a bus `Command` at + [`COMPUTE_NS`];
 //! 4. the next state frame is answered with the newest command, clamped and mapped back, and

@@ -1,4 +1,4 @@
-//! Bounded Nelder–Mead (paper II.B: "the constrained Nelder-Mead method [16], which uses
+//! Bounded Nelder–Mead (paper II.B: "the constrained Nelder-Mead method \[16\], which uses
 //! variable transformation to set the upper and lower bounds").
 //!
 //! The simplex method is that of Lagarias, Reeds, Wright & Wright, *Convergence properties of

@@ -28,7 +28,7 @@ pub struct Args {
     /// Robot description: Table I parameters, supply, motor map.
     #[arg(long, value_name = "FILE", default_value = "config/robot.toml")]
     pub robot: PathBuf,
-    /// Seed of all sensor noise and fault injection (default 0, or the scenario's [run] seed).
+    /// Seed of all sensor noise and fault injection (default 0, or the scenario's `[run]` seed).
     #[arg(long)]
     pub seed: Option<u64>,
     /// Simulate the whole robot in this scenario's world (config/scenarios/*.toml) instead of
