@@ -135,8 +135,22 @@ fn corrupted_frames_never_reach_the_bus_and_the_counters_add_up() {
 
     let mut seen: Vec<BusState> = Vec::new();
     let end = Instant::now() + Duration::from_secs(4);
+    // The queue holds 16 states: a drain more than 12 ms after the last may find the oldest
+    // overwritten, when this machine deschedules the test (not the gateway) for that long.
+    // The states such a drain returns are noted: only just before them may states be missing.
+    let mut after_late_drain = std::collections::BTreeSet::new();
+    let mut last_drain = Instant::now();
     while Instant::now() < end {
-        states.drain(|s| seen.push(s)).unwrap();
+        let late = last_drain.elapsed() >= Duration::from_millis(12);
+        states
+            .drain(|s| {
+                if late {
+                    after_late_drain.insert(s.seq as u32);
+                }
+                seen.push(s)
+            })
+            .unwrap();
+        last_drain = Instant::now();
         std::thread::sleep(Duration::from_millis(2));
     }
     assert!(gw.stop(Duration::from_secs(5)).success());
@@ -191,7 +205,18 @@ fn corrupted_frames_never_reach_the_bus_and_the_counters_add_up() {
     assert!(rejected > 100, "{g}");
     if b["link"]["pty_flushes"] == 0 {
         assert_eq!(g["seq_gaps"].as_u64().unwrap(), lost, "gateway {g}");
-        assert_eq!(n, intact_states, "intact states in the window vs published");
+        // Every state seen is intact (checked above), and every intact state is seen unless
+        // the test's own queue overflowed before a late drain.
+        assert!(n <= intact_states, "{n} published, {intact_states} intact states in the window");
+        for q in (first..=last).filter(|&q| intact(q) && log[&q].iter().any(|c| c.state)) {
+            if published.binary_search(&q).is_err() {
+                let next = published.iter().find(|&&p| p > q);
+                assert!(
+                    next.is_some_and(|p| after_late_drain.contains(p)),
+                    "intact state {q} never reached the bus though the reader kept up"
+                );
+            }
+        }
     }
 }
 
