@@ -12,9 +12,9 @@ use std::process::Output;
 use std::time::Duration;
 
 /// `proprio sim` with every config given explicitly (tests do not run in the repository root).
-fn sim(out: &Path, extra: &[&str]) -> Output {
-    proprio()
-        .arg("sim")
+fn sim_command(out: &Path, extra: &[&str]) -> std::process::Command {
+    let mut c = proprio();
+    c.arg("sim")
         .arg("--robot")
         .arg(config("robot.toml"))
         .arg("--gait")
@@ -23,9 +23,13 @@ fn sim(out: &Path, extra: &[&str]) -> Output {
         .arg(config("gateway.toml"))
         .arg("--out")
         .arg(out)
-        .args(extra)
-        .output()
-        .unwrap()
+        .args(extra);
+    c
+}
+
+/// [`sim_command`] run to its end.
+fn sim(out: &Path, extra: &[&str]) -> Output {
+    sim_command(out, extra).output().unwrap()
 }
 
 fn flat() -> String {
@@ -211,15 +215,11 @@ fn pid_of(needles: &[&str], within: Duration) -> i32 {
 fn run_with_a_stopped_behavior(extra: &[&str]) -> (Value, Value) {
     let dir = TempDir::new("sim-pace");
     let prefix = unique_prefix("sim-pace");
-    let child = proprio()
-        .arg("sim")
-        .args(["--robot", &config("robot.toml").display().to_string()])
-        .args(["--gait", &config("gait.toml").display().to_string()])
-        .args(["--gateway-config", &config("gateway.toml").display().to_string()])
-        .args(["--observer-config", &observer_config(), "--scenario", &flat()])
-        .args(["--seconds", "3", "--prefix", &prefix, "--out"])
-        .arg(&dir.0)
-        .args(extra)
+    let (observer, flat) = (observer_config(), flat());
+    let mut args = vec!["--observer-config", &observer, "--scenario", &flat];
+    args.extend(["--seconds", "3", "--prefix", &prefix]);
+    args.extend_from_slice(extra);
+    let child = sim_command(&dir.0, &args)
         .stdout(std::process::Stdio::piped())
         .stderr(std::process::Stdio::null())
         .spawn()

@@ -2,18 +2,18 @@
 //! as PX4's software-in-the-loop *lockstep* waits for the flight stack's actuator outputs.
 //!
 //! Why: on the shared virtual machines proprio is developed and tested on, a process is
-//! descheduled for 10–120 ms a few times a second, even at `SCHED_FIFO` 90 with nothing else
-//! running (README, *Multi-process runs*). Most such stalls stop every process at once; the
+//! descheduled for tens of ms a few times a second, even at real-time priority with nothing
+//! else running (README, *Multi-process runs and host pacing*). Most such stalls stop every process at once; the
 //! board then stalls with the host and lets its clock slip, and nothing happens that the robot
 //! would see. The rest stop one virtual CPU: the gateway, observer or behavior on it stops
 //! while the simulated board on the other goes on, and the simulated robot falls under a stale
 //! or zeroed command. That fall belongs to the machine running the simulation, not to the
 //! robot: its own computer and board are not two virtual CPUs of a shared host.
 //!
-//! The rule: before each tick the board looks at the newest command the host published on the
+//! The rule: after each tick the board looks at the newest command the host published on the
 //! bus (`Command::state_seq`, the state frame it was computed from). While that state is more
 //! than [`PaceRule::after_ticks`] older than the newest state frame the board has sent, the
-//! tick waits — for at most [`PaceRule::max_hold_ns`] of wall time. Lags up to `after_ticks`
+//! next tick waits — for at most [`PaceRule::max_hold_ns`] of wall time. Lags up to `after_ticks`
 //! run in real time, as on the robot, the gateway's hold of the last command included; longer
 //! ones pause the world and are counted. A host that stays behind beyond `max_hold_ns` (dead,
 //! or not publishing) is not waited for again until it publishes a newer command, so a dead

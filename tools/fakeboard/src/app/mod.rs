@@ -181,7 +181,6 @@ pub fn run(args: Args) -> Result<()> {
                 // The world was paused: the next tick is a period after the host caught up.
                 next = clock::now_ns();
             }
-            board.note_pacing(p.counters());
         }
         next += TICK_NS;
         let now = clock::now_ns();
@@ -217,6 +216,9 @@ pub fn run(args: Args) -> Result<()> {
     link.counters.bytes_read = c.bytes_read.load(Ordering::Relaxed);
     link.counters.read_errors = c.read_errors.load(Ordering::Relaxed);
     link.counters.rx_channel_full = c.channel_full.load(Ordering::Relaxed);
+    if let Some(p) = &pacer {
+        board.note_pacing(p.counters());
+    }
     let mut report = board.report(link.counters);
     if let Some(stats) = rx_stats {
         // Includes anything decoded after the last tick.
