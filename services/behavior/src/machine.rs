@@ -168,7 +168,11 @@ impl Behavior {
             .then_some(residuals.detection)
             .filter(|d| d.t_s.is_finite());
         self.detections_seen = self.detections_seen.max(residuals.detections_total);
-        self.transitions(t, pitch, detection);
+        let toes: [Vec2; 4] = std::array::from_fn(|l| {
+            let th = Vec2::new(state.theta[2 * l], state.theta[2 * l + 1]);
+            leg_to_level(LegKinematics::new(&self.params, th).toe, pitch)
+        });
+        self.transitions(t, pitch, detection, &toes);
         self.update_posture(pitch);
         self.update_footing(t, pitch, residuals);
 
@@ -204,10 +208,6 @@ impl Behavior {
         let gait_t = t - self.mode_start;
         status.gait_time_s = gait_t;
         if let Some(bound) = &mut self.bound {
-            let toes: [Vec2; 4] = std::array::from_fn(|l| {
-                let th = Vec2::new(state.theta[2 * l], state.theta[2 * l + 1]);
-                leg_to_level(LegKinematics::new(&self.params, th).toe, pitch)
-            });
             bound.observe(gait_t, &toes);
         }
         for leg in Leg::ALL {
@@ -233,8 +233,14 @@ impl Behavior {
         Output { command, status, change: self.pending.take() }
     }
 
-    /// The mode transitions at behavior time `t`.
-    fn transitions(&mut self, t: f64, pitch: f64, detection: Option<proprio_bus::Detection>) {
+    /// The mode transitions at behavior time `t`, given the measured `toes` (level hip frame).
+    fn transitions(
+        &mut self,
+        t: f64,
+        pitch: f64,
+        detection: Option<proprio_bus::Detection>,
+        toes: &[Vec2; 4],
+    ) {
         let c = self.climb;
         let gait_t = t - self.mode_start;
         let det = detection.and_then(|d| {
@@ -292,6 +298,11 @@ impl Behavior {
                 // periods of each other.
                 let min_done = gait_t >= c.tread_trot_min_ms * 1e-3;
                 match det {
+                    // A riser is met ahead of the hip; a toe stopped further behind it struck
+                    // something standing on the tread (the brick's face), and a bound from
+                    // there pitches the body onto that obstacle.
+                    Some((DetectionKind::Stair, leg))
+                        if toes[leg.index()].x < -c.riser_behind_max => {}
                     Some((DetectionKind::Stair, leg)) if min_done => {
                         let pair = if leg.index() < 2 { Pair::Front } else { Pair::Rear };
                         let p = usize::from(pair == Pair::Rear);

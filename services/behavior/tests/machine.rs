@@ -223,3 +223,54 @@ fn a_supporting_leg_without_load_reaches_deeper_and_a_loaded_one_does_not() {
     // The bounding pair's extras start from nothing at the bound.
     assert_eq!(b.footing().extra(Leg::FrontLeft), 0.0);
 }
+
+/// `state` with `leg`'s toe at `toe` (hip frame, the body level).
+fn state_with_toe(robot: &RobotConfig, gait: &GaitConfig, ms: u64, leg: Leg, toe: Vec2) -> State {
+    let mut s = state(robot, gait, ms);
+    let th = inverse_kinematics(&robot.leg_params(), toe).unwrap();
+    s.theta[2 * leg.index()] = th[0];
+    s.theta[2 * leg.index() + 1] = th[1];
+    s
+}
+
+#[test]
+fn on_a_tread_a_toe_stopped_behind_its_hip_starts_no_bound_and_one_ahead_does() {
+    let (robot, gait) = configs();
+    let mut b = Behavior::new(&robot, &gait, Task::Climb).unwrap();
+    let mut ms = 0;
+    let mut total = 0;
+    let mut step = |b: &mut Behavior, s: &State, det: Option<DetectionKind>, leg: Leg| {
+        let r = match det {
+            Some(kind) => {
+                total += 1;
+                detection(kind, leg, total, 0.0)
+            }
+            None => detection(DetectionKind::Touchdown, leg, total, 0.0),
+        };
+        b.step(s, &r, 0)
+    };
+    while b.mode() != Mode::Trot {
+        step(&mut b, &state(&robot, &gait, ms), None, Leg::FrontLeft);
+        ms += 1;
+    }
+    step(&mut b, &state(&robot, &gait, ms), Some(DetectionKind::Stair), Leg::FrontLeft);
+    assert_eq!(b.mode(), Mode::BoundFront);
+    while b.mode() != Mode::TreadTrot {
+        ms += 1;
+        step(&mut b, &state(&robot, &gait, ms), None, Leg::FrontLeft);
+        assert!(ms < 5000, "the front bound ends");
+    }
+    ms += gait.climb.tread_trot_min_ms as u64 + 1;
+    step(&mut b, &state(&robot, &gait, ms), None, Leg::FrontLeft);
+    let depth = -gait.climb.stand_depth;
+    let behind = Vec2::new(-gait.climb.riser_behind_max - 0.03, depth);
+    let s = state_with_toe(&robot, &gait, ms + 1, Leg::FrontRight, behind);
+    let out = step(&mut b, &s, Some(DetectionKind::Stair), Leg::FrontRight);
+    assert!(out.change.is_none(), "a toe stopped behind its hip met no riser: {:?}", out.change);
+    assert_eq!(b.mode(), Mode::TreadTrot);
+    let ahead = Vec2::new(0.02, depth);
+    let s = state_with_toe(&robot, &gait, ms + 2, Leg::FrontRight, ahead);
+    let out = step(&mut b, &s, Some(DetectionKind::Stair), Leg::FrontRight);
+    let change = out.change.expect("a riser ahead of the hip starts the bound");
+    assert_eq!((change.to, change.leg), (Mode::BoundFront, Some(Leg::FrontRight)));
+}

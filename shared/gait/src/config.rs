@@ -217,6 +217,7 @@ impl Validate for ClimbConfig {
         c.within("climb.posture_max", self.posture_max, 0.0, 0.1);
         c.within("climb.posture_tau_ms", self.posture_tau_ms, 1.0, 10_000.0);
         c.within("climb.rear_deeper", self.rear_deeper, 0.0, 0.1);
+        c.within("climb.riser_behind_max", self.riser_behind_max, 0.0, 0.3);
         c.within("climb.exit_cycles", self.exit_cycles, 0.0, 1000.0);
         self.bound_front.validate_as("climb.bound_front", c);
         self.bound_rear.validate_as("climb.bound_rear", c);
@@ -326,6 +327,10 @@ pub struct ClimbConfig {
     /// rear toes stand this much deeper, m, so that the back of the pitched body clears the
     /// riser the rear legs are about to climb.
     pub rear_deeper: f64,
+    /// A stair contact in the tread trot with the toe more than this far behind its hip
+    /// (level frame, m) starts no bound: a riser is met ahead of the hip, and a toe stopped
+    /// behind it struck something on the tread (the brick's face).
+    pub riser_behind_max: f64,
     /// Top reached (paper III.E): |pitch| below this after a bound cycle, degrees.
     pub level_pitch_deg: f64,
     /// Then trot on for this many ground-trot cycles and stand.
