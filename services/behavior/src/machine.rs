@@ -91,6 +91,9 @@ pub struct Behavior {
     standing: [bool; 4],
     /// Behavior time of the last cycle, s.
     last_t: f64,
+    /// Behavior time until which each leg's tread-trot swings go higher (the elevator
+    /// reflex), s.
+    elevate_until: [f64; 4],
 }
 
 impl Behavior {
@@ -130,6 +133,7 @@ impl Behavior {
             footing: Footing::new(gait.climb.footing),
             standing: [false; 4],
             last_t: 0.0,
+            elevate_until: [f64::NEG_INFINITY; 4],
         })
     }
 
@@ -299,10 +303,13 @@ impl Behavior {
                 let min_done = gait_t >= c.tread_trot_min_ms * 1e-3;
                 match det {
                     // A riser is met ahead of the hip; a toe stopped further behind it struck
-                    // something standing on the tread (the brick's face), and a bound from
-                    // there pitches the body onto that obstacle.
+                    // something standing on the tread (the brick's face): no bound, which would
+                    // pitch the body onto it, but the elevator reflex, which steps over it.
                     Some((DetectionKind::Stair, leg))
-                        if toes[leg.index()].x < -c.riser_behind_max => {}
+                        if toes[leg.index()].x < -c.riser_behind_max =>
+                    {
+                        self.elevate_until[leg.index()] = t + c.elevator_ms * 1e-3;
+                    }
                     Some((DetectionKind::Stair, leg)) if min_done => {
                         let pair = if leg.index() < 2 { Pair::Front } else { Pair::Rear };
                         let p = usize::from(pair == Pair::Rear);
@@ -429,6 +436,11 @@ impl Behavior {
             let mut target = LegTarget::at(toe, trot.gains());
             if gait == GaitId::TreadTrot {
                 target.toe.y -= self.deeper(leg) + self.footing.extra(leg);
+                // The elevator reflex: the swing goes higher (the toe's length is kept within
+                // reach when the command is made).
+                if self.mode_start + t < self.elevate_until[l] && trot.in_expected_flight(phase) {
+                    target.toe.y += self.climb.elevator_lift;
+                }
                 // From where the bound left the toe onto the triangle.
                 let s = t / (self.climb.tread_trot_blend_ms * 1e-3).max(1e-3);
                 target.toe = crate::legs::blend(self.bound_end[l], target.toe, s);

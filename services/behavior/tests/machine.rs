@@ -233,44 +233,85 @@ fn state_with_toe(robot: &RobotConfig, gait: &GaitConfig, ms: u64, leg: Leg, toe
     s
 }
 
-#[test]
-fn on_a_tread_a_toe_stopped_behind_its_hip_starts_no_bound_and_one_ahead_does() {
-    let (robot, gait) = configs();
-    let mut b = Behavior::new(&robot, &gait, Task::Climb).unwrap();
+/// A behavior in the tread trot after its first front bound, `tread_trot_min_ms` into it: the
+/// behavior, its next board time (ms) and its detections so far.
+fn in_tread_trot(robot: &RobotConfig, gait: &GaitConfig) -> (Behavior, u64, u64) {
+    let mut b = Behavior::new(robot, gait, Task::Climb).unwrap();
+    let quiet = |total| detection(DetectionKind::Touchdown, Leg::FrontLeft, total, 0.0);
     let mut ms = 0;
-    let mut total = 0;
-    let mut step = |b: &mut Behavior, s: &State, det: Option<DetectionKind>, leg: Leg| {
-        let r = match det {
-            Some(kind) => {
-                total += 1;
-                detection(kind, leg, total, 0.0)
-            }
-            None => detection(DetectionKind::Touchdown, leg, total, 0.0),
-        };
-        b.step(s, &r, 0)
-    };
     while b.mode() != Mode::Trot {
-        step(&mut b, &state(&robot, &gait, ms), None, Leg::FrontLeft);
+        b.step(&state(robot, gait, ms), &quiet(0), 0);
         ms += 1;
     }
-    step(&mut b, &state(&robot, &gait, ms), Some(DetectionKind::Stair), Leg::FrontLeft);
+    b.step(&state(robot, gait, ms), &detection(DetectionKind::Stair, Leg::FrontLeft, 1, 0.0), 0);
     assert_eq!(b.mode(), Mode::BoundFront);
     while b.mode() != Mode::TreadTrot {
         ms += 1;
-        step(&mut b, &state(&robot, &gait, ms), None, Leg::FrontLeft);
+        b.step(&state(robot, gait, ms), &quiet(1), 0);
         assert!(ms < 5000, "the front bound ends");
     }
-    ms += gait.climb.tread_trot_min_ms as u64 + 1;
-    step(&mut b, &state(&robot, &gait, ms), None, Leg::FrontLeft);
+    let end = ms + gait.climb.tread_trot_min_ms as u64 + 1;
+    while ms < end {
+        ms += 1;
+        b.step(&state(robot, gait, ms), &quiet(1), 0);
+    }
+    (b, ms + 1, 1)
+}
+
+#[test]
+fn on_a_tread_a_toe_stopped_behind_its_hip_starts_no_bound_and_one_ahead_does() {
+    let (robot, gait) = configs();
+    let (mut b, ms, total) = in_tread_trot(&robot, &gait);
     let depth = -gait.climb.stand_depth;
     let behind = Vec2::new(-gait.climb.riser_behind_max - 0.03, depth);
-    let s = state_with_toe(&robot, &gait, ms + 1, Leg::FrontRight, behind);
-    let out = step(&mut b, &s, Some(DetectionKind::Stair), Leg::FrontRight);
+    let s = state_with_toe(&robot, &gait, ms, Leg::FrontRight, behind);
+    let stair = |total| detection(DetectionKind::Stair, Leg::FrontRight, total, 0.0);
+    let out = b.step(&s, &stair(total + 1), 0);
     assert!(out.change.is_none(), "a toe stopped behind its hip met no riser: {:?}", out.change);
     assert_eq!(b.mode(), Mode::TreadTrot);
     let ahead = Vec2::new(0.02, depth);
-    let s = state_with_toe(&robot, &gait, ms + 2, Leg::FrontRight, ahead);
-    let out = step(&mut b, &s, Some(DetectionKind::Stair), Leg::FrontRight);
+    let s = state_with_toe(&robot, &gait, ms + 1, Leg::FrontRight, ahead);
+    let out = b.step(&s, &stair(total + 2), 0);
     let change = out.change.expect("a riser ahead of the hip starts the bound");
     assert_eq!((change.to, change.leg), (Mode::BoundFront, Some(Leg::FrontRight)));
+}
+
+#[test]
+fn a_toe_stopped_behind_its_hip_swings_higher_for_a_while_and_only_that_leg() {
+    let (robot, gait) = configs();
+    let params = robot.leg_params();
+    let (mut reflexed, ms, total) = in_tread_trot(&robot, &gait);
+    let mut plain = reflexed.clone();
+    let behind = Vec2::new(-gait.climb.riser_behind_max - 0.03, -gait.climb.stand_depth);
+    let s = state_with_toe(&robot, &gait, ms, Leg::FrontRight, behind);
+    reflexed.step(&s, &detection(DetectionKind::Stair, Leg::FrontRight, total + 1, 0.0), 0);
+    plain.step(&s, &detection(DetectionKind::Touchdown, Leg::FrontRight, total + 1, 0.0), 0);
+    let length = |theta: &[f64], l: usize| {
+        let toe =
+            proprio_model::LegKinematics::new(&params, Vec2::new(theta[2 * l], theta[2 * l + 1]))
+                .toe;
+        toe.norm()
+    };
+    let quiet = detection(DetectionKind::Touchdown, Leg::FrontRight, total + 1, 0.0);
+    let reflex_ms = gait.climb.elevator_ms as u64;
+    let (mut higher, mut after) = (0, 0);
+    for k in 1..reflex_ms + 800 {
+        let s = state(&robot, &gait, ms + k);
+        let (r, p) = (reflexed.step(&s, &quiet, 0).status, plain.step(&s, &quiet, 0).status);
+        assert_eq!(reflexed.mode(), Mode::TreadTrot);
+        for l in [0, 2, 3] {
+            let (a, b) = (length(&r.target_theta, l), length(&p.target_theta, l));
+            assert!((a - b).abs() < 1e-9, "leg {l} moved too, at {k} ms: {a} vs {b}");
+        }
+        let (a, b) = (length(&r.target_theta, 1), length(&p.target_theta, 1));
+        if k < reflex_ms {
+            if b - a > 0.5 * gait.climb.elevator_lift {
+                higher += 1;
+            }
+        } else if (a - b).abs() > 1e-9 {
+            after += 1;
+        }
+    }
+    assert!(higher > 50, "the reflexed swing went higher in {higher} cycles");
+    assert_eq!(after, 0, "the reflex outlived elevator_ms in {after} cycles");
 }

@@ -218,6 +218,8 @@ impl Validate for ClimbConfig {
         c.within("climb.posture_tau_ms", self.posture_tau_ms, 1.0, 10_000.0);
         c.within("climb.rear_deeper", self.rear_deeper, 0.0, 0.1);
         c.within("climb.riser_behind_max", self.riser_behind_max, 0.0, 0.3);
+        c.within("climb.elevator_lift", self.elevator_lift, 0.0, 0.2);
+        c.within("climb.elevator_ms", self.elevator_ms, 0.0, 10_000.0);
         c.within("climb.exit_cycles", self.exit_cycles, 0.0, 1000.0);
         self.bound_front.validate_as("climb.bound_front", c);
         self.bound_rear.validate_as("climb.bound_rear", c);
@@ -331,6 +333,11 @@ pub struct ClimbConfig {
     /// (level frame, m) starts no bound: a riser is met ahead of the hip, and a toe stopped
     /// behind it struck something on the tread (the brick's face).
     pub riser_behind_max: f64,
+    /// The elevator reflex (beyond the paper; the stumble reaction of animals' and legged
+    /// robots' swing legs): after such a contact, that leg's tread-trot swings go
+    /// `elevator_lift` m higher for `elevator_ms`, so that the toe steps over what stopped it.
+    pub elevator_lift: f64,
+    pub elevator_ms: f64,
     /// Top reached (paper III.E): |pitch| below this after a bound cycle, degrees.
     pub level_pitch_deg: f64,
     /// Then trot on for this many ground-trot cycles and stand.
