@@ -60,6 +60,7 @@ impl HostPacer {
         Ok(held)
     }
 
+    /// The pauses so far, for the board's report.
     pub fn counters(&self) -> PaceCounters {
         self.pacing.counters()
     }
