@@ -22,7 +22,7 @@
 //! | offset      | size | field   | type  | meaning                                              |
 //! |-------------|------|---------|-------|------------------------------------------------------|
 //! | 0           | 1    | `kind`  | u8    | payload kind: see [`Kind`]                           |
-//! | 1           | 4    | `seq`   | u32   | sender's frame counter, wraps; gaps = frames lost    |
+//! | 1           | 4    | `seq`   | u32   | sender's counter, wraps (see *Sequence numbers*)     |
 //! | 5           | N    | payload |       | fixed layout and length N per kind (tables below)    |
 //! | 5 + N       | 4    | `crc`   | u32   | CRC-32C (Castagnoli, `crc::CRC_32_ISCSI`) of 0..5+N  |
 //!
@@ -81,8 +81,14 @@
 //!
 //! `status` bits: bit 0 [`Status::ARMED`] (drivers enabled), bit 1 [`Status::WATCHDOG_TIMEOUT`]
 //! (no valid command for the board's timeout: PWM forced to zero, latched until the host sends
-//! [`CommandFlags::CLEAR_TIMEOUT`]). Bits 2–31 are reserved (bit 2 is meant for stall/brownout):
-//! sent as 0 and passed through untouched by this crate.
+//! a command with both [`CommandFlags::ARM`] and [`CommandFlags::CLEAR_TIMEOUT`]). Bits 2–31 are
+//! reserved (bit 2 is meant for stall/brownout): sent as 0 and passed through untouched by this
+//! crate.
+//!
+//! Signs: orientation is roll, pitch, yaw with pitch positive nose-up; the rates are the
+//! derivatives of the same angles (pitch rate positive nose-up). The accelerometer reports
+//! *specific force* (acceleration minus gravity) in the body frame (x forward, z up): a board at
+//! rest and level reads `(0, 0, +9.81)` m/s².
 //!
 //! ### Command payload (kind 0x03, 20 bytes)
 //!
@@ -96,8 +102,54 @@
 //! | 17     | 3    | `reserved` | [u8; 3]  | –     | padding to 20 bytes; must be 0, else rejected  |
 //!
 //! `flags` bits: bit 0 [`CommandFlags::ARM`] (drivers enabled while set; a command without it
-//! disarms), bit 1 [`CommandFlags::CLEAR_TIMEOUT`] (re-arm after a watchdog latch). Bits 2–7 are
-//! reserved: sent as 0, passed through untouched by this crate.
+//! disarms), bit 1 [`CommandFlags::CLEAR_TIMEOUT`] (clears a latched watchdog timeout, but only
+//! together with `ARM`: `CLEAR_TIMEOUT` alone feeds the watchdog and leaves the latch set).
+//! Bits 2–7 are reserved: sent as 0, passed through untouched by this crate.
+//!
+//! # Sequence numbers
+//!
+//! - **Board:** one counter for every frame it sends, hellos and states alike, starting at 0
+//!   at power-up and wrapping at 2³². A gap between two received state frames is the number of
+//!   frames lost; a counter that jumps back is a restarted board, not a loss.
+//! - **Host:** the counter of its command frames, starting at 1, wrapping from 2³²−1 to 1 (0
+//!   is never sent, so a state's `last_command_seq = 0` means "no command applied yet"). The
+//!   host's hello carries the number its next command will carry and does not advance it: the
+//!   gateway repeats its hello with seq 1 until the board answers, and its first command is
+//!   seq 1 too.
+//!
+//! # Behaviour both ends implement
+//!
+//! This section and the tables above are the whole protocol: a board firmware that follows
+//! them works with the gateway (`services/gateway`), as the simulated board
+//! (`tools/fakeboard`) does.
+//!
+//! - **Version.** This is protocol version 1 ([`PROTOCOL_VERSION`]). Any layout change bumps
+//!   it. Each side refuses a peer of another version ([`Hello::check_peer`]); the gateway, once
+//!   it refused a board, sends it nothing more and exits with an error naming both versions.
+//! - **Handshake.** The board sends its hello once at power-up and answers every host hello
+//!   with one (also a host hello it refuses, so that the host learns why). The host sends its
+//!   hello when it opens the port and repeats it (the gateway: every `hello_timeout_ms`) until
+//!   a board hello arrives. The host ignores state frames until it has accepted a board hello.
+//!   The board does not wait for the handshake: it streams states from power-up, and it
+//!   applies every valid command it receives, also one that comes before any hello.
+//! - **Rate.** The board sends one state frame per control period (1 ms). The host answers
+//!   each state frame with exactly one command frame.
+//! - **Watchdog.** The board's watchdog runs from power-up (power-up counts as a command):
+//!   after its timeout (50 ms on the simulated board) without a valid command it forces zero
+//!   PWM and latches [`Status::WATCHDOG_TIMEOUT`]. A host that connects late therefore finds it
+//!   latched and must send `ARM | CLEAR_TIMEOUT`. Every valid command feeds the watchdog,
+//!   whatever its flags; the board is armed while the last command had `ARM` and no timeout is
+//!   latched, and drives zero PWM otherwise.
+//! - **Host safety.** The gateway sends zero PWM when it has no fresh command (its
+//!   `command_timeout_ms`, with a hard cap in host time, `command_hold_max_ms`). Such a zeroed
+//!   command keeps `ARM` if the last real command had it, so that the drivers resume at once
+//!   when commands come back; a command source that wants the drivers off sends a command
+//!   without `ARM`. When the gateway stops it sends one last command with zero PWM and no
+//!   `ARM`.
+//! - **Silence.** A host that receives no frame for a long time (the gateway:
+//!   `silence_timeout_ms`) treats the board as restarted: it says so and handshakes again.
+//! - **Bad frames.** Each side counts and skips every frame it cannot check, and
+//!   resynchronises at the next `0x00` (*Framing*).
 //!
 //! # Use
 //!

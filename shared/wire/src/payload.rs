@@ -194,7 +194,7 @@ impl Status {
     /// Bit 0: the motor drivers are enabled.
     pub const ARMED: Status = Status(1 << 0);
     /// Bit 1: the board's watchdog expired; PWM is forced to zero until the host sends
-    /// [`CommandFlags::CLEAR_TIMEOUT`].
+    /// [`CommandFlags::ARM`] with [`CommandFlags::CLEAR_TIMEOUT`].
     pub const WATCHDOG_TIMEOUT: Status = Status(1 << 1);
 
     /// Whether every bit of `other` is set.
@@ -397,7 +397,8 @@ impl CommandFlags {
     pub const NONE: CommandFlags = CommandFlags(0);
     /// Bit 0: enable the motor drivers. A command without it disarms.
     pub const ARM: CommandFlags = CommandFlags(1 << 0);
-    /// Bit 1: clear a latched [`Status::WATCHDOG_TIMEOUT`] so the board can be armed again.
+    /// Bit 1: together with [`CommandFlags::ARM`], clear a latched [`Status::WATCHDOG_TIMEOUT`]
+    /// so the board drives again; alone it leaves the latch set.
     pub const CLEAR_TIMEOUT: CommandFlags = CommandFlags(1 << 1);
 
     /// Whether every bit of `other` is set.
