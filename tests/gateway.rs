@@ -72,18 +72,20 @@ fn gateway(board: &Board, prefix: &str, read_stderr: bool) -> Proc {
     Proc::spawn("gateway", cmd)
 }
 
-fn state_frame(seq: u32) -> Frame {
+fn state_frame(board_time_us: u64) -> Frame {
     let mut s = State { status: Status::ARMED, ..State::default() };
     s.set_supply_v(16.0);
-    s.board_time_us = u64::from(seq) * 1000;
+    s.board_time_us = board_time_us;
     s.set_position_rad(&[0.3, -0.3, 0.3, -0.3, 0.3, -0.3, 0.3, -0.3]);
     Frame::State(s)
 }
 
-#[test]
-fn killed_command_source_gives_zero_pwm_within_the_command_timeout() {
+/// Kills the command source while it drives the board and checks every reply after: a
+/// command is fresh by the host's clock or by the board's (`board_us`, this board's time field
+/// for a state number), never past the hard cap of host time.
+fn killed_command_source_is_zeroed(name: &str, board_us: fn(u32) -> u64) {
     let _slot = realtime_slot();
-    let prefix = unique_prefix("cmd-timeout");
+    let prefix = unique_prefix(name);
     let mut board = Board::new();
     let _gw = gateway(&board, &prefix, false);
     board.handshake(Hello::new(Role::Board, 1));
@@ -97,14 +99,15 @@ fn killed_command_source_gives_zero_pwm_within_the_command_timeout() {
 
     let gw: proprio_gateway::GatewayConfig = proprio_config::load(config("gateway.toml")).unwrap();
     let timeout_ns = (gw.safety.command_timeout_ms * 1e6) as u64;
+    let hold_max_ns = (gw.safety.command_hold_max_ms * 1e6) as u64;
     let mut received_ns = std::collections::HashMap::new();
     let mut last_computed = 0u64;
-    // The newest state a command was computed from (this board's clock: seq ms).
+    // The newest state a command was computed from.
     let mut last_state = 0u64;
     let mut replies: Vec<(u32, [f64; 8])> = Vec::new();
     let mut killed_at_seq = None;
     for seq in 1..=3000u32 {
-        board.send(state_frame(seq), seq);
+        board.send(state_frame(board_us(seq)), seq);
         let reply = loop {
             match board.receive(Duration::from_secs(2)).expect("one command frame per state frame")
             {
@@ -144,22 +147,42 @@ fn killed_command_source_gives_zero_pwm_within_the_command_timeout() {
         })
         .unwrap();
     assert!(replies[..killed_at as usize].iter().any(|(_, d)| d.iter().any(|&x| x != 0.0)));
+    let last_state_us = board_us(last_state as u32);
     let mut checked = 0;
     for (seq, duty) in &replies {
         let Some(&rx) = received_ns.get(seq) else { continue };
-        // Stale by the host's clock and by the board's (a command is fresh by either).
-        let board_age_ns = (u64::from(*seq).saturating_sub(last_state)) * 1_000_000;
-        if rx > last_computed + timeout_ns && board_age_ns > timeout_ns {
+        let host_age_ns = rx.saturating_sub(last_computed);
+        let board_age_ns = board_us(*seq).saturating_sub(last_state_us) * 1000;
+        let stale =
+            host_age_ns > hold_max_ns || (host_age_ns > timeout_ns && board_age_ns > timeout_ns);
+        if rx > last_computed && stale {
             assert_eq!(
                 duty,
                 &[0.0; 8],
                 "state {seq} arrived {} µs after the last command and was answered with PWM",
-                (rx - last_computed) / 1000
+                host_age_ns / 1000
             );
             checked += 1;
         }
     }
     assert!(checked > 200, "too few replies after the timeout to judge ({checked})");
+}
+
+#[test]
+fn killed_command_source_gives_zero_pwm_within_the_command_timeout() {
+    killed_command_source_is_zeroed("cmd-timeout", |seq| u64::from(seq) * 1000);
+}
+
+#[test]
+fn a_frozen_board_clock_holds_a_dead_sources_pwm_no_longer_than_the_cap() {
+    // The board's time field stops at state 100, long before the source dies.
+    killed_command_source_is_zeroed("frozen-clock", |seq| u64::from(seq.min(100)) * 1000);
+}
+
+#[test]
+fn a_slow_board_clock_holds_a_dead_sources_pwm_no_longer_than_the_cap() {
+    // A tenth of real speed: 10 ms of board time would be 100 ms of host time.
+    killed_command_source_is_zeroed("slow-clock", |seq| u64::from(seq) * 100);
 }
 
 #[test]
@@ -173,6 +196,10 @@ fn a_board_of_another_protocol_version_is_refused_with_a_clear_message() {
     board.handshake(hello);
     let status = gw.wait(Duration::from_secs(10)).expect("the gateway should exit");
     assert!(!status.success());
+    // Nothing after the refusal: a board of another version could misread any command.
+    while let Some(frame) = board.receive(Duration::from_millis(200)) {
+        assert!(!matches!(frame, Frame::Command(_)), "a command was sent to a refused board");
+    }
     let mut err = String::new();
     gw.child.stderr.take().unwrap().read_to_string(&mut err).unwrap();
     assert!(err.contains("refusing the board") && err.contains("version"), "{err}");
@@ -198,4 +225,48 @@ fn a_missing_port_is_named_and_retried_until_stopped() {
     gw.child.stderr.take().unwrap().read_to_string(&mut err).unwrap();
     let retries = err.matches("cannot open serial port").count();
     assert!(retries >= 2 && err.contains(&path), "{retries} retries logged:\n{err}");
+}
+
+#[test]
+fn a_board_gone_silent_is_named_and_asked_for_its_hello_again() {
+    let _slot = realtime_slot();
+    let prefix = unique_prefix("silent-board");
+    let mut board = Board::new();
+    let mut gw = gateway(&board, &prefix, true);
+    board.handshake(Hello::new(Role::Board, 1));
+    for seq in 1..=50u32 {
+        board.send(state_frame(u64::from(seq) * 1000), seq);
+        std::thread::sleep(Duration::from_millis(1));
+    }
+    // Silence: the gateway answers what it got, then asks for a hello again.
+    let gw_cfg: proprio_gateway::GatewayConfig =
+        proprio_config::load(config("gateway.toml")).unwrap();
+    let silence = Duration::from_secs_f64(gw_cfg.serial.silence_timeout_ms * 1e-3);
+    let end = Instant::now() + silence * 4 + Duration::from_secs(5);
+    let mut hello_again = false;
+    while Instant::now() < end {
+        match board.receive(Duration::from_millis(50)) {
+            Some(Frame::Hello(h)) if h.role == Role::Host => {
+                hello_again = true;
+                break;
+            }
+            _ => {}
+        }
+    }
+    assert!(hello_again, "no new hello after {silence:?} of silence");
+    // The rebooted board answers; its states are served again.
+    board.send(Frame::Hello(Hello::new(Role::Board, 1)), 0);
+    let mut answered = false;
+    for seq in 1..=100u32 {
+        board.send(state_frame(u64::from(seq) * 1000), seq);
+        if matches!(board.receive(Duration::from_millis(100)), Some(Frame::Command(_))) {
+            answered = true;
+            break;
+        }
+    }
+    assert!(answered, "states after the new handshake are not answered");
+    assert!(gw.stop(Duration::from_secs(5)).success());
+    let mut err = String::new();
+    gw.child.stderr.take().unwrap().read_to_string(&mut err).unwrap();
+    assert!(err.contains("went silent"), "{err}");
 }

@@ -7,8 +7,10 @@
 //! 3. send the host hello (again every `hello_timeout_ms` until the board answers); a board
 //!    speaking another protocol version ends the gateway with an error saying so;
 //! 4. serve: every state frame is published on `<prefix>/state` and answered with one command
-//!    frame; link health goes out every `health_period_ms`;
-//! 5. on SIGINT/SIGTERM (or `--seconds`), send a disarming zero command, write the report.
+//!    frame; link health goes out every `health_period_ms`. A board silent for
+//!    `silence_timeout_ms` is named in a warning and asked for its hello again (step 3);
+//! 5. on SIGINT/SIGTERM (or `--seconds`), send a disarming zero command (counted as sent, not
+//!    as a timeout), write the report. A refused board is sent nothing more.
 
 use crate::config::GatewayConfig;
 use crate::link::{Inbound, Limits, Link, Reply};
@@ -79,12 +81,7 @@ pub fn run(args: &GatewayArgs) -> anyhow::Result<()> {
         cfg.safety.command_timeout_ms = ms;
     }
     let map = robot.hardware_map().ok_or_else(|| anyhow!("robot.toml: inconsistent motor_map"))?;
-    let limits = Limits {
-        command_timeout_ns: (cfg.safety.command_timeout_ms * 1e6) as u64,
-        max_pwm: cfg.safety.max_pwm,
-        i_max: robot.motor.i_max,
-        r: robot.motor.r,
-    };
+    let limits = Limits::from_config(&cfg, &robot);
     let wake = if cfg.bus.wake == "spin" { Wake::Spin } else { Wake::Event };
     let bus = Bus::named(&cfg.bus.prefix, "gateway", wake)?;
     let mut ports = Ports {
@@ -141,7 +138,10 @@ pub fn run(args: &GatewayArgs) -> anyhow::Result<()> {
                 sleep_unless(backoff, &stopping);
             }
             Err(e) => {
-                disarm(&mut port, &mut link);
+                // A refused board (another protocol version) gets nothing it would misread.
+                if link.hello_ok() {
+                    disarm(&mut port, &mut link);
+                }
                 result = Err(e);
                 break;
             }
@@ -176,8 +176,11 @@ fn sleep_unless(total: Duration, stopping: &impl Fn() -> bool) {
 /// One last command frame: zero PWM, drivers off.
 fn disarm(port: &mut TTYPort, link: &mut Link) {
     let mut out = [0u8; MAX_FRAME];
-    if let Ok((n, _)) = link.reply(None, monotonic_ns(), &mut out) {
-        let _ = port.write_all(&out[..n]);
+    if let Ok(n) = link.disarm_frame(&mut out) {
+        match port.write_all(&out[..n]) {
+            Ok(()) => link.written(None, monotonic_ns()),
+            Err(e) => warn!(error = %e, "cannot send the disarming command"),
+        }
     }
 }
 
@@ -190,6 +193,8 @@ fn serve(
 ) -> anyhow::Result<Ended> {
     let hello_every = (cfg.serial.hello_timeout_ms * 1e6) as u64;
     let health_every = (cfg.bus.health_period_ms * 1e6) as u64;
+    let silence_after = (cfg.serial.silence_timeout_ms * 1e6) as u64;
+    let mut last_frame = monotonic_ns();
     let mut out = [0u8; MAX_FRAME];
     let mut buf = [0u8; 512];
     let mut hello_sent = 0u64;
@@ -225,11 +230,25 @@ fn serve(
             Err(e) => return Ok(Ended::PortLost(e)),
         };
         let mut failure: Option<anyhow::Result<Ended>> = None;
-        if n > 0 {
+        if n == 0 {
+            // Judged only after a read found nothing: a gateway that was itself descheduled
+            // finds the board's frames waiting and is not fooled.
+            let quiet = monotonic_ns().saturating_sub(last_frame);
+            if link.hello_ok() && quiet >= silence_after {
+                warn!(
+                    silent_ms = quiet / 1_000_000,
+                    "the board went silent (rebooted or lost power?); asking for its hello again"
+                );
+                link.restart();
+                hello_sent = 0;
+                hellos = 0;
+            }
+        } else {
             link.feed(&buf[..n], monotonic_ns(), |link, inbound| {
                 if failure.is_some() {
                     return;
                 }
+                last_frame = monotonic_ns();
                 match inbound {
                     Inbound::State(state) => {
                         if let Err(e) = ports.states.send(state) {
@@ -257,7 +276,7 @@ fn serve(
                             failure = Some(Ok(Ended::PortLost(e)));
                             return;
                         }
-                        link.written(state.received_ns, monotonic_ns());
+                        link.written(Some(state.received_ns), monotonic_ns());
                         if why != last_reply {
                             match why {
                                 Reply::Stale => {

@@ -25,6 +25,9 @@ pub struct Serial {
     pub reopen_max_ms: f64,
     /// How long to wait for the board's hello before asking again, ms.
     pub hello_timeout_ms: f64,
+    /// A board that sent no frame for this long is taken to have gone away (rebooted, lost
+    /// power): the gateway says so and asks for its hello again, ms.
+    pub silence_timeout_ms: f64,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -32,6 +35,10 @@ pub struct Serial {
 pub struct Safety {
     /// No fresh command for this long → zero PWM, ms.
     pub command_timeout_ms: f64,
+    /// Hard cap on a command's life in host time, ms: the board's clock may excuse a whole-host
+    /// stall up to here, never longer. At least `command_timeout_ms`; keep it below the board's
+    /// watchdog, which a gateway that keeps writing never lets trip.
+    pub command_hold_max_ms: f64,
     /// Hard cap on |PWM|, on top of the drivers' current limit `I_max·R/V`.
     pub max_pwm: f64,
 }
@@ -62,7 +69,16 @@ impl Validate for GatewayConfig {
             self.serial.reopen_min_ms,
         );
         c.within("serial.hello_timeout_ms", self.serial.hello_timeout_ms, 1.0, 10_000.0);
+        c.within("serial.silence_timeout_ms", self.serial.silence_timeout_ms, 10.0, 60_000.0);
         c.within("safety.command_timeout_ms", self.safety.command_timeout_ms, 1.0, 1000.0);
+        c.within("safety.command_hold_max_ms", self.safety.command_hold_max_ms, 1.0, 1000.0);
+        if self.safety.command_hold_max_ms < self.safety.command_timeout_ms {
+            c.fail(
+                "safety.command_hold_max_ms",
+                self.safety.command_hold_max_ms,
+                format!(">= safety.command_timeout_ms ({})", self.safety.command_timeout_ms),
+            );
+        }
         c.within("safety.max_pwm", self.safety.max_pwm, 0.0, 1.0);
         if proprio_bus::validate_prefix(&self.bus.prefix).is_err() {
             c.fail("bus.prefix", &self.bus.prefix, "letters, digits, - _ . / (no empty segments)");

@@ -7,18 +7,22 @@
 //!
 //! A command is fresh if it was computed no more than `command_timeout` ago on the host's
 //! clock, or if the state it was computed from (`Command::state_seq`) is no more than
-//! `command_timeout` older, on the board's clock, than the state being answered. On a real
-//! board the two clocks run together and so do the two tests. When the host stalls as a whole
-//! (a virtual machine descheduled for 10 ms), the simulated board stalls with it: by the
-//! board's clock the newest command is then one tick old, and the motors are not dropped for
-//! a pause that the robot never saw. A command source that is itself stuck fails both tests.
+//! `command_timeout` older, on the board's clock, than the state being answered — and, either
+//! way, no more than `command_hold_max` ago on the host's clock. On a real board the two clocks
+//! run together and so do the two tests. When the host stalls as a whole (a virtual machine
+//! descheduled for 10 ms), the simulated board stalls with it: by the board's clock the newest
+//! command is then one tick old, and the motors are not dropped for a pause that the robot
+//! never saw. A command source that is itself stuck fails both tests. The board's clock is
+//! data from outside, though: a board whose time field froze or runs slow would keep a dead
+//! source's last PWM alive without end, so the board-clock excuse never reaches past
+//! `command_hold_max` of host time, which is set below the board's own watchdog.
 //!
 //! Times are passed in as `CLOCK_MONOTONIC` nanoseconds; nothing here reads a clock, does I/O
 //! or allocates after [`Link::new`].
 
 use crate::latency::Histogram;
 use proprio_bus::{Command as BusCommand, LinkHealth, State as BusState};
-use proprio_config::HardwareMap;
+use proprio_config::{HardwareMap, RobotConfig};
 use proprio_model::motor::{clamp_pwm, pwm_limit};
 use proprio_wire::{
     encode, CommandFlags, Decoder, EncodeError, Frame, Hello, HelloMismatch, Role, MOTORS,
@@ -33,11 +37,47 @@ const STATE_RING: usize = 1024;
 pub struct Limits {
     /// A command older than this is stale, ns.
     pub command_timeout_ns: u64,
+    /// Hard cap on a command's life in host time, ns, whatever the board's clock says
+    /// (at least `command_timeout_ns`).
+    pub command_hold_max_ns: u64,
     /// Hard cap on |PWM|.
     pub max_pwm: f64,
     /// Driver current limit, A, and armature resistance, Ω: |PWM| ≤ I_max·R/V.
     pub i_max: f64,
     pub r: f64,
+}
+
+impl Limits {
+    /// The limits `gateway.toml` and `robot.toml` set.
+    pub fn from_config(gateway: &crate::GatewayConfig, robot: &RobotConfig) -> Self {
+        Self {
+            command_timeout_ns: ms_to_ns(gateway.safety.command_timeout_ms),
+            command_hold_max_ns: ms_to_ns(gateway.safety.command_hold_max_ms),
+            max_pwm: gateway.safety.max_pwm,
+            i_max: robot.motor.i_max,
+            r: robot.motor.r,
+        }
+    }
+
+    /// No PWM cap beyond the drivers' current limit, and the given timeouts, ms.
+    pub fn for_robot(
+        robot: &RobotConfig,
+        command_timeout_ms: f64,
+        command_hold_max_ms: f64,
+    ) -> Self {
+        Self {
+            command_timeout_ns: ms_to_ns(command_timeout_ms),
+            command_hold_max_ns: ms_to_ns(command_hold_max_ms.max(command_timeout_ms)),
+            max_pwm: 1.0,
+            i_max: robot.motor.i_max,
+            r: robot.motor.r,
+        }
+    }
+}
+
+/// Milliseconds (validated, finite and positive) to nanoseconds.
+fn ms_to_ns(ms: f64) -> u64 {
+    (ms * 1e6) as u64
 }
 
 /// A decoded frame from the board, as the shell needs to act on it.
@@ -212,24 +252,14 @@ impl Link {
     }
 
     /// The command frame answering the state just received, written into `out`. `latest` is
-    /// the newest bus command, if any; `state_received_ns` the state's arrival, for the
-    /// frame-in → frame-out latency, recorded when the shell calls [`Link::written`].
+    /// the newest bus command, if any. The shell calls [`Link::written`] once it wrote it.
     pub fn reply(
         &mut self,
         latest: Option<&BusCommand>,
         now_ns: u64,
         out: &mut [u8],
     ) -> Result<(usize, Reply), EncodeError> {
-        let timeout = self.limits.command_timeout_ns;
-        let fresh = latest.filter(|c| {
-            let host = c.computed_ns <= now_ns && now_ns - c.computed_ns <= timeout;
-            let (seq, t_us) = self.state_us[c.state_seq as usize % STATE_RING];
-            let board = c.state_seq != 0
-                && seq == c.state_seq
-                && t_us <= self.board_us
-                && (self.board_us - t_us) * 1000 <= timeout;
-            host || board
-        });
+        let fresh = latest.filter(|c| self.is_fresh(c, now_ns));
         let limit =
             pwm_limit(self.limits.i_max, self.limits.r, self.supply_v).min(self.limits.max_pwm);
         let (pwm, flags, why) = match fresh {
@@ -257,13 +287,42 @@ impl Link {
         Ok((n, why))
     }
 
-    /// The reply was written at `now_ns`, answering a state received at `state_received_ns`.
-    pub fn written(&mut self, state_received_ns: u64, now_ns: u64) {
+    /// Whether `c` may still drive the motors at `now_ns` (the module docs give the rule).
+    fn is_fresh(&self, c: &BusCommand, now_ns: u64) -> bool {
+        // A command stamped in the future has no age we can trust: stale.
+        let Some(host_age) = now_ns.checked_sub(c.computed_ns) else { return false };
+        if host_age > self.limits.command_hold_max_ns {
+            return false;
+        }
+        let timeout = self.limits.command_timeout_ns;
+        if host_age <= timeout {
+            return true;
+        }
+        let (seq, t_us) = self.state_us[c.state_seq as usize % STATE_RING];
+        c.state_seq != 0
+            && seq == c.state_seq
+            && t_us <= self.board_us
+            && (self.board_us - t_us).saturating_mul(1000) <= timeout
+    }
+
+    /// The last frame before the gateway lets go of the board: zero PWM, drivers off. Not a
+    /// timeout, so it is not counted as one; [`Link::written`] counts it as sent.
+    pub fn disarm_frame(&mut self, out: &mut [u8]) -> Result<usize, EncodeError> {
+        let cmd = proprio_wire::Command::from_duty(&[0.0; MOTORS], CommandFlags::NONE);
+        encode(&Frame::Command(cmd), self.next_command_seq, out)
+    }
+
+    /// The frame from [`Link::reply`] or [`Link::disarm_frame`] was written at `now_ns`;
+    /// `state_received_ns` is the arrival of the state it answered, if it answered one, for
+    /// the frame-in → frame-out latency.
+    pub fn written(&mut self, state_received_ns: Option<u64>, now_ns: u64) {
         let seq = self.next_command_seq;
         self.sent_ns[seq as usize % 256] = (seq, now_ns);
         self.next_command_seq = seq.wrapping_add(1).max(1);
         self.commands_sent += 1;
-        self.in_to_out.record_ns(now_ns.saturating_sub(state_received_ns));
+        if let Some(rx) = state_received_ns {
+            self.in_to_out.record_ns(now_ns.saturating_sub(rx));
+        }
     }
 
     /// The link's counters and latencies.

@@ -27,7 +27,40 @@ fn map() -> HardwareMap {
 }
 
 fn link() -> Link {
-    Link::new(map(), Limits { command_timeout_ns: 5 * MS, max_pwm: 1.0, i_max: 60.0, r: 0.18 })
+    Link::new(map(), LIMITS)
+}
+
+/// A 5 ms command timeout and a 30 ms hard cap.
+const LIMITS: Limits = Limits {
+    command_timeout_ns: 5 * MS,
+    command_hold_max_ns: 30 * MS,
+    max_pwm: 1.0,
+    i_max: 60.0,
+    r: 0.18,
+};
+
+/// Feeds states `seqs` whose board time is `board_us(seq)`, each arriving at host time
+/// `seq` ms, and answers each with `latest`; returns the host time of the first stale reply.
+fn first_stale(
+    l: &mut Link,
+    latest: &BusCommand,
+    seqs: std::ops::RangeInclusive<u32>,
+    board_us: impl Fn(u32) -> u64,
+) -> Option<u64> {
+    let mut out = [0u8; MAX_FRAME];
+    for seq in seqs {
+        let mut s = state(0);
+        s.board_time_us = board_us(seq);
+        let now = MS * u64::from(seq);
+        feed(l, &frame(Frame::State(s), seq), now);
+        let (n, why) = l.reply(Some(latest), now, &mut out).unwrap();
+        l.written(Some(now), now);
+        if why == Reply::Stale {
+            assert_eq!(decode_command(&out[..n]).duty(), [0.0; 8]);
+            return Some(now);
+        }
+    }
+    None
 }
 
 fn frame(f: Frame, seq: u32) -> Vec<u8> {
@@ -223,7 +256,7 @@ fn round_trip_and_frame_in_to_out_are_measured() {
     // The gateway answers state 1 with command seq 1 at t = 1 ms + 30 µs.
     feed(&mut l, &frame(Frame::State(state(0)), 1), MS);
     l.reply(None, MS, &mut out).unwrap();
-    l.written(MS, MS + 30_000);
+    l.written(Some(MS), MS + 30_000);
     // The board reports command 1 applied in the state that arrives at 2 ms.
     feed(&mut l, &frame(Frame::State(state(1)), 2), 2 * MS);
     let h = l.health(true);
@@ -240,4 +273,50 @@ fn restart_requires_a_new_hello() {
     l.restart();
     assert!(!l.hello_ok());
     assert_eq!(feed(&mut l, &frame(Frame::State(state(0)), 3), 0), [Inbound::BeforeHello]);
+}
+
+/// The last command of a source that died at host time 10 ms, computed from state 10.
+fn dead_source_command() -> BusCommand {
+    let mut c = command([0.3; 8], 10 * MS);
+    c.state_seq = 10;
+    c
+}
+
+#[test]
+fn a_frozen_board_clock_never_holds_a_dead_sources_command_past_the_cap() {
+    let mut l = handshaken();
+    let c = dead_source_command();
+    // The board's time field stops advancing at state 10: by its clock every later state is
+    // as old as the command's, so only the host-time cap ends the command.
+    let stale_at = first_stale(&mut l, &c, 10..=2000, |seq| 1000 * u64::from(seq.min(10)));
+    assert_eq!(stale_at, Some(10 * MS + LIMITS.command_hold_max_ns + MS));
+}
+
+#[test]
+fn a_slow_board_clock_never_holds_a_dead_sources_command_past_the_cap() {
+    let mut l = handshaken();
+    let c = dead_source_command();
+    // A board clock at a tenth of real speed would excuse 50 host ms at a 5 ms timeout.
+    let stale_at = first_stale(&mut l, &c, 10..=2000, |seq| 100 * u64::from(seq));
+    assert_eq!(stale_at, Some(10 * MS + LIMITS.command_hold_max_ns + MS));
+}
+
+#[test]
+fn a_dead_source_on_a_true_board_clock_is_stale_after_the_timeout() {
+    let mut l = handshaken();
+    let c = dead_source_command();
+    let stale_at = first_stale(&mut l, &c, 10..=2000, |seq| 1000 * u64::from(seq));
+    assert_eq!(stale_at, Some(10 * MS + LIMITS.command_timeout_ns + MS));
+}
+
+#[test]
+fn the_disarm_frame_is_sent_not_a_timeout() {
+    let mut l = handshaken();
+    let mut out = [0u8; MAX_FRAME];
+    let n = l.disarm_frame(&mut out).unwrap();
+    assert_eq!(decode_command(&out[..n]), Command::DISARMED);
+    l.written(None, MS);
+    let h = l.health(true);
+    assert_eq!((h.commands_sent, h.commands_zeroed_by_timeout), (1, 0));
+    assert_eq!(h.frame_in_to_out_us.count, 0, "answered no state");
 }

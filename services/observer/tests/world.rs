@@ -73,12 +73,7 @@ fn matched_delay_ms() -> f64 {
 
 fn harness(scenario: &Scenario, trot: ScheduledTrot) -> Harness<ScheduledTrot> {
     let robot = robot();
-    let limits = Limits {
-        command_timeout_ns: 5_000_000,
-        max_pwm: 1.0,
-        i_max: robot.motor.i_max,
-        r: robot.motor.r,
-    };
+    let limits = Limits::for_robot(&robot, 5.0, 30.0);
     Harness::new(&robot, scenario, None, limits, trot).unwrap()
 }
 

@@ -14,12 +14,7 @@ fn standing(c: &mut Criterion) {
     let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../config");
     let robot: proprio_config::RobotConfig = proprio_config::load(dir.join("robot.toml")).unwrap();
     let scenario = Scenario::load(dir.join("scenarios/stairs.toml")).unwrap();
-    let limits = Limits {
-        command_timeout_ns: 5_000_000,
-        max_pwm: 1.0,
-        i_max: robot.motor.i_max,
-        r: robot.motor.r,
-    };
+    let limits = Limits::for_robot(&robot, 5.0, 30.0);
     let make = || {
         let pd = StandingPd::new(
             &robot.leg_params(),

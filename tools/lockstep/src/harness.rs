@@ -121,7 +121,7 @@ impl<C: Controller> Harness<C> {
             // computes the next one from it.
             let reply_at = t_ns + FRAME_IN_NS;
             if let Ok((n, _)) = self.link.reply(self.latest.as_ref(), reply_at, &mut self.out) {
-                self.link.written(s.received_ns, reply_at);
+                self.link.written(Some(s.received_ns), reply_at);
                 self.deliver(n);
             }
             let c = self.controller.step(s, t_ns + FRAME_IN_NS + COMPUTE_NS);

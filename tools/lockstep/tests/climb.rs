@@ -30,12 +30,7 @@ fn harness(scenario: &Scenario) -> Harness<Runtime> {
         Task::Climb,
     )
     .unwrap();
-    let limits = Limits {
-        command_timeout_ns: 5_000_000,
-        max_pwm: 1.0,
-        i_max: robot.motor.i_max,
-        r: robot.motor.r,
-    };
+    let limits = Limits::for_robot(&robot, 5.0, 30.0);
     Harness::new(&robot, scenario, None, limits, runtime).unwrap()
 }
 

@@ -23,12 +23,7 @@ fn scenario(name: &str) -> Scenario {
 }
 
 fn limits(robot: &RobotConfig) -> Limits {
-    Limits {
-        command_timeout_ns: 5_000_000,
-        max_pwm: 1.0,
-        i_max: robot.motor.i_max,
-        r: robot.motor.r,
-    }
+    Limits::for_robot(robot, 5.0, 30.0)
 }
 
 fn standing(name: &str, seed: Option<u64>) -> Harness<StandingPd> {

@@ -184,12 +184,7 @@ impl Setup {
 
     /// The gateway's limits: its default command timeout and no cap beyond the drivers'.
     fn limits(&self) -> Limits {
-        Limits {
-            command_timeout_ns: 5_000_000,
-            max_pwm: 1.0,
-            i_max: self.robot.motor.i_max,
-            r: self.robot.motor.r,
-        }
+        Limits::for_robot(&self.robot, 5.0, 30.0)
     }
 
     fn samples_per_period(&self) -> usize {

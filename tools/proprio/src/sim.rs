@@ -346,12 +346,7 @@ fn run_in_process(args: &SimArgs, plan: &Plan, stop: &AtomicBool) -> anyhow::Res
     let gait: GaitConfig = proprio_config::load(&args.services.gait)?;
     let observer: ObserverConfig = proprio_config::load(&args.services.observer_config)?;
     let gw: GatewayConfig = proprio_config::load(&args.services.gateway_config)?;
-    let limits = Limits {
-        command_timeout_ns: (gw.safety.command_timeout_ms * 1e6) as u64,
-        max_pwm: gw.safety.max_pwm,
-        i_max: robot.motor.i_max,
-        r: robot.motor.r,
-    };
+    let limits = Limits::from_config(&gw, &robot);
     let runtime = Runtime::new(&robot, &observer, &gait, task_of(&plan.scenario))
         .context("cannot build the runtime")?;
     let stalls = HostStalls { rate: args.host_stall_rate, max_ms: args.host_stall_max_ms };

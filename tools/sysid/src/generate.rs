@@ -99,12 +99,7 @@ impl Controller for RampPd {
 /// The gateway's limits the harness runs with: its default 10 ms command timeout, no cap
 /// beyond the drivers' `I_max·R/V` (robot.toml's nominal R).
 pub fn runtime_limits(robot: &RobotConfig) -> Limits {
-    Limits {
-        command_timeout_ns: 10_000_000,
-        max_pwm: 1.0,
-        i_max: robot.motor.i_max,
-        r: robot.motor.r,
-    }
+    Limits::for_robot(robot, 10.0, 30.0)
 }
 
 /// Every state and command of a run.
