@@ -25,8 +25,8 @@ pub struct LegTarget {
 
 /// A stance leg as a spring-damper on the toe in the level hip frame: the virtual force
 /// `F = K·(p_target − p) − D·ṗ + (0, −push)` on the toe, applied as motor torques `τ = Jᵀ F`
-/// (MODEL.md) and turned into PWM through the motor model (eqs. 2–3). Unlike joint PD, a
-/// horizontally soft spring (small `kx`) holds the body's height with a vertical force
+/// (docs/model.md §PD control) and turned into PWM through the motor model (eqs. 2–3). Unlike joint
+/// PD, a horizontally soft spring (small `kx`) holds the body's height with a vertical force
 /// wherever the toe stands, so that a leg planted ahead of its hip does not shove the body back.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Impedance {

@@ -1,4 +1,4 @@
-//! The gateway: owns the serial link to the motor board and its safety (DESIGN.md "Processes").
+//! The gateway: owns the serial link to the motor board and its safety (docs/design.md §Processes).
 //!
 //! - [`link`] — the functional core: decodes the board's frames, maps raw motor angles to
 //!   model angles, decides the command frame that answers each state frame (fresh command →

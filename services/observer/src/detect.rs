@@ -1,4 +1,4 @@
-//! Detection rules (paper III.A–B, MODEL.md "Gait facts"), driven by the behavior's status.
+//! Detection rules (paper III.A–B, docs/model.md §Detection), driven by the behavior's status.
 //!
 //! - **Stair**: during the ground trot, a leg whose phase is inside the stair detection window
 //!   (400–465 ms of the 800 ms cycle, the descending side short of touchdown) has an *offline*

@@ -1,7 +1,7 @@
 //! The observer: per state sample, the leg observers of all four legs and the detection rules
-//! (paper II.C–D, III.A–B; DESIGN.md "Processes"). A pure library: [`Observer::step`] takes a
-//! state sample, the PWM command and the behavior's status and returns the residuals; no I/O,
-//! no clock, no allocation after [`Observer::new`].
+//! (paper II.C–D, III.A–B; docs/model.md §Residuals, docs/design.md §Processes). A pure library:
+//! [`Observer::step`] takes a state sample, the PWM command and the behavior's status and
+//! returns the residuals; no I/O, no clock, no allocation after [`Observer::new`].
 //!
 //! - [`offline`] — the offline reference of the scheduled trot (II.C) and its background
 //!   rebuild.

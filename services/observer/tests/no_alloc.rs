@@ -1,5 +1,5 @@
-//! `Observer::step` allocates nothing (DESIGN.md: real-time paths allocate nothing after
-//! start-up), not even while it rebuilds the offline reference for a drifted supply.
+//! `Observer::step` allocates nothing (docs/design.md §Real-time rules: real-time paths allocate
+//! nothing after start-up), not even while it rebuilds the offline reference for a drifted supply.
 //!
 //! Counted with a global allocator that tallies the allocations of the current thread only.
 

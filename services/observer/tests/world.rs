@@ -5,10 +5,10 @@
 //!
 //! # The delay the observer sees
 //! robot.toml's `actuation.delay_ms` is the whole delay from the state sample a command is
-//! computed from to the PWM acting (the observer's convention, MODEL.md). Through the board
-//! the command takes [`LINK_TICKS`] ticks before the board applies it — the gateway answers
-//! each state frame with the newest command, which is the one computed from the previous
-//! state, and the board applies it at its next tick — and then the world's own delay
+//! computed from to the PWM acting (the observer's convention, docs/model.md §Actuation delay).
+//! Through the board the command takes [`LINK_TICKS`] ticks before the board applies it — the
+//! gateway answers each state frame with the newest command, which is the one computed from the
+//! previous state, and the board applies it at its next tick — and then the world's own delay
 //! (`[truth] delay_ms`). So a truth that matches the observer has
 //! `delay_ms = robot.toml's − 2 ms`; the shipped scenarios' 3 ms are 2 ms more than the observer
 //! assumes. [`the_link_adds_two_ticks_to_the_actuation_delay`] measures it.
@@ -329,8 +329,8 @@ fn a_known_toe_force_is_recovered_by_the_momentum_estimate() {
     }
     // In the fast part of the swing the force's joint torque Jᵀ·F changes as the leg turns,
     // and the estimate lags it by the observer's time constant 1/K_O: measured 16 % at the
-    // shipped K_O = 100/s on the shipped ground trot (11 % on MODEL.md's smaller triangle),
-    // about a third of that at 300/s (for 15 N up).
+    // shipped K_O = 100/s on the shipped ground trot (11 % on the authors' smaller triangle,
+    // docs/model.md §Gaits), about a third of that at 300/s (for 15 N up).
     let swing = (2.72, Vec2::new(0.0, 15.0));
     let (at_shipped, _) = push_and_estimate(TruthSpec::NOMINAL, 0, swing.0, swing.1);
     let (faster, _) = push_and_estimate_gain(TruthSpec::NOMINAL, 0, swing.0, swing.1, 3.0 * gain);

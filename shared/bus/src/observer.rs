@@ -1,4 +1,4 @@
-//! The messages the behavior and the observer exchange (DESIGN.md "Processes"): what the
+//! The messages the behavior and the observer exchange (docs/design.md §Processes): what the
 //! behavior is doing, so that the observer knows what to expect ([`BehaviorStatus`], topic
 //! `behavior`), and what the observer saw ([`Residuals`] with the latest [`Detection`], topic
 //! `residuals`). Same rules as [`crate::payload`]: `#[repr(C)]`, plain data, explicit type names,

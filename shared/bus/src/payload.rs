@@ -11,7 +11,7 @@
 //! and the bytes come from another process.
 //!
 //! Motor arrays are indexed `2 * leg + j` ([`motor_index`]), legs 0 FL, 1 FR, 2 RL, 3 RR, and
-//! `j = 0` for θ0, `j = 1` for θ1, in the model frame of MODEL.md.
+//! `j = 0` for θ0, `j = 1` for θ1, in the model frame of docs/model.md §Frames and angles.
 
 use iceoryx2::prelude::ZeroCopySend;
 

@@ -1,7 +1,7 @@
-//! The per-message path allocates nothing once the ports exist (DESIGN.md: real-time paths
-//! allocate nothing after start-up) — except for one thing the bus cannot avoid: iceoryx2 0.10's
-//! `Publisher::loan_uninit` puts the loan's bookkeeping in an `Rc`, one small heap block per
-//! sent sample. Receiving and waiting allocate nothing.
+//! The per-message path allocates nothing once the ports exist (docs/design.md §Real-time rules:
+//! real-time paths allocate nothing after start-up) — except for one thing the bus cannot avoid:
+//! iceoryx2 0.10's `Publisher::loan_uninit` puts the loan's bookkeeping in an `Rc`, one small heap
+//! block per sent sample. Receiving and waiting allocate nothing.
 //!
 //! Counted with a global allocator that tallies the allocations of the current thread only, so
 //! parallel tests do not interfere.

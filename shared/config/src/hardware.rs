@@ -1,6 +1,6 @@
 //! The motor board's wiring: which channel drives which motor of which leg, in which direction,
-//! with which zero (MODEL.md: "the gateway maps raw angles to model angles with per-motor
-//! direction and offset"). Nothing outside the gateway and the simulated board sees raw angles.
+//! with which zero (docs/model.md §Frames and angles: `θ = direction·(raw − offset)` per
+//! motor). Nothing outside the gateway and the simulated board sees raw angles.
 
 use serde::{Deserialize, Serialize};
 

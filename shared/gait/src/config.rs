@@ -1,4 +1,4 @@
-//! `config/gait.toml`: the numbers of MODEL.md "Gait facts", typed and range-checked.
+//! `config/gait.toml`: the numbers of docs/model.md §Gaits, typed and range-checked.
 //!
 //! The file is read with [`proprio_config::load`]; unknown keys are refused. Times are in ms at
 //! the configured period; [`crate::Trot`] turns them into fractions of the cycle, so a trot run
@@ -194,7 +194,7 @@ impl Validate for GaitConfig {
     }
 }
 
-/// Toe depths and lengths the five-bar can reach, m (MODEL.md: 0.1 to 0.3).
+/// Toe depths and lengths the five-bar can reach, m (docs/model.md §Kinematics: 0.1 to 0.3).
 const REACH: (f64, f64) = (0.1, 0.3);
 
 impl Validate for ClimbConfig {

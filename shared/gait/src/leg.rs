@@ -1,4 +1,4 @@
-//! The four legs and the trot's pairing of them (MODEL.md "Frames and angles").
+//! The four legs and the trot's pairing of them (docs/model.md §Frames and angles).
 
 /// A leg of the robot; the index is the one the bus and the model use (0 FL, 1 FR, 2 RL, 3 RR).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]

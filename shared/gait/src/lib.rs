@@ -1,6 +1,6 @@
 //! The gaits of proprio, defined once for the behavior that drives them and the observer that
 //! simulates them offline (paper II.C "pre-defined reference trajectory", III.A ground trot and
-//! stair detection window, III.D tread trot; MODEL.md "Gait facts").
+//! stair detection window, III.D tread trot; docs/model.md §Gaits).
 //!
 //! - [`config`] — `config/gait.toml`, typed and validated.
 //! - [`triangle`] — the toe path: an isosceles triangle traversed at constant speed per edge,

@@ -1,5 +1,5 @@
 //! The trot's toe path: an isosceles triangle in the leg frame traversed at constant speed per
-//! edge (MODEL.md "Gait facts", paper II.C "pre-defined reference trajectory").
+//! edge (docs/model.md §Gaits, paper II.C "pre-defined reference trajectory").
 //!
 //! Apex `(0, −a)`, bottom corners `(±d·sin β, −d·cos β)`. The cycle starts at the middle of the
 //! bottom edge `M` and visits `M → back corner B → apex A → front corner F → M`; the first and

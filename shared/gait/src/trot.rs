@@ -1,5 +1,5 @@
 //! A trot as a function of time: the phase of each leg, its toe and motor-angle targets, its
-//! expected flight and touchdown (paper II.C and III.A, III.D; MODEL.md "Gait facts").
+//! expected flight and touchdown (paper II.C and III.A, III.D; docs/model.md §Gaits).
 //!
 //! Time `t` is the gait time, seconds since the trot started; leg `l` is at phase
 //! `frac(t/T + offset(l))` with the diagonal pairs half a period apart ([`Leg::trot_offset`]).

@@ -1,8 +1,8 @@
-//! The trots against MODEL.md "Gait facts": corners, timing, continuity, reachability, pairing
-//! and windows, and the config's checks. The shipped `config/gait.toml` starts from those facts
-//! and tunes some of them for the simulated stairs (a deeper ground trot, a wider tread trot
-//! kept level); the tests here run on the shipped file with MODEL.md's numbers put back, and
-//! check that the shipped file itself builds.
+//! The trots against the authors' numbers (docs/model.md §Gaits): corners, timing, continuity,
+//! reachability, pairing and windows, and the config's checks. The shipped `config/gait.toml`
+//! starts from those facts and tunes some of them for the simulated stairs (a deeper ground trot, a
+//! wider tread trot kept level); the tests here run on the shipped file with the authors' numbers
+//! put back, and check that the shipped file itself builds.
 
 use proprio_config::ConfigError;
 use proprio_gait::{GaitConfig, GaitError, Gaits, Leg, Trot, TrotKind};
@@ -35,7 +35,7 @@ fn set(text: &str, section: &str, key: &str, value: &str) -> String {
     lines.join("\n")
 }
 
-/// The shipped gait.toml with MODEL.md "Gait facts" for both trots.
+/// The shipped gait.toml with the authors' numbers (docs/model.md §Gaits) for both trots.
 fn model_md() -> String {
     let mut t = SHIPPED.to_owned();
     for (section, key, value) in [

@@ -1,5 +1,5 @@
-//! The actuation delay `d` (MODEL.md, Table I: 3 ms): a PWM computed at time t acts on the
-//! motor from t + d.
+//! The actuation delay `d` (docs/model.md §Actuation delay; Table I: 3 ms): a PWM computed at time
+//! t acts on the motor from t + d.
 //!
 //! `d` need not be a whole number of steps: with `d = (n + f)·dt`, `0 ≤ f < 1`, the PWM applied
 //! during step k is `(1 − f)·u[k − n] + f·u[k − n − 1]`. That is exactly the average over the

@@ -1,8 +1,8 @@
 //! Leg dynamics, paper eq. 1: `M(θ)·θ̈ + C(θ, θ̇)·θ̇ + N(θ, θ̇) = τ + Jᵀ·F`, and the reduced
 //! model of eq. 8, `M(θ)·θ̈ + G(θ) = τ + Jᵀ·F`.
 //!
-//! From the Lagrangian of MODEL.md: the upper links and rotors turn about the hip
-//! (`I_u = I1 + m1·(l1/2)² + Jr` each); each lower link i has its centre `c_i = (K_i + P)/2`
+//! From the Lagrangian of docs/model.md §Full dynamics: the upper links and rotors turn about the
+//! hip (`I_u = I1 + m1·(l1/2)² + Jr` each); each lower link i has its centre `c_i = (K_i + P)/2`
 //! and angle `β_i`. So `M = diag(I_u) + Σ_i m2·J_ciᵀ·J_ci + I2·∇β_i·∇β_iᵀ`, the Hessian of
 //! `T = ½·θ̇ᵀ·M·θ̇`; `C_jl = Σ_k Γ_jlk·θ̇_k` with the Christoffel symbols
 //! `Γ_jlk = ½(∂M_jl/∂θk + ∂M_jk/∂θl − ∂M_lk/∂θj)`; `G = ∂V/∂θ` with

@@ -1,4 +1,4 @@
-//! Motor friction (MODEL.md "Full dynamics"): viscous `b_m·θ̇_i`, kinetic Coulomb
+//! Motor friction (docs/model.md §Full dynamics): viscous `b_m·θ̇_i`, kinetic Coulomb
 //! `τ_k·sign(θ̇_i)` while moving, and static friction that holds a motor at rest
 //! (`|θ̇_i| < stick_velocity`) until the torque needed to hold it exceeds `τ_s`.
 //!

@@ -1,4 +1,4 @@
-//! Five-bar kinematics (MODEL.md "Frames and angles"): knees, toe, leg length `r`, leg angle
+//! Five-bar kinematics (docs/model.md §Kinematics): knees, toe, leg length `r`, leg angle
 //! `φ`, half spread `ψ`, the Jacobian `J = ∂P/∂θ`, inverse kinematics, and the first and second
 //! derivatives of the link positions and angles that the dynamics needs.
 //!
@@ -222,7 +222,7 @@ impl core::fmt::Display for IkError {
 
 impl std::error::Error for IkError {}
 
-/// Inverse kinematics from a toe point `(x, z)` in the leg frame (MODEL.md):
+/// Inverse kinematics from a toe point `(x, z)` in the leg frame (docs/model.md §Kinematics):
 /// `r = |P|`, `φ = atan2(x, −z)`, `cos ψ = (r² + l1² − l2²)/(2·r·l1)`, `θ0 = φ + ψ`, `θ1 = φ − ψ`.
 /// Returns ψ in `[0, π]`, the branch of normal use.
 pub fn inverse_kinematics(p: &LegParams, toe: Vec2) -> Result<Vec2, IkError> {

@@ -1,9 +1,9 @@
-//! The leg model of MODEL.md: one Minitaur five-bar leg, driven by two coaxial direct-drive
+//! The leg model of docs/model.md: one Minitaur five-bar leg, driven by two coaxial direct-drive
 //! motors at the hip.
 //!
-//! Every equation of MODEL.md stands in exactly one place here:
+//! Every equation of docs/model.md stands in exactly one place here:
 //!
-//! | MODEL.md / paper                                   | where                                  |
+//! | docs/model.md / paper                              | where                                  |
 //! |----------------------------------------------------|----------------------------------------|
 //! | link direction `u(a)`, knees, toe, `r`, `φ`, `ψ`   | [`kinematics::LegKinematics`]          |
 //! | inverse kinematics                                 | [`kinematics::inverse_kinematics`]     |
@@ -27,7 +27,7 @@
 //! allocate nothing. The model is written in closed form (derivatives by hand, checked against
 //! finite differences and an independent Lagrangian in the tests).
 
-// The equations index motors, links and coordinates by number, as MODEL.md writes them.
+// The equations index motors, links and coordinates by number, as docs/model.md writes them.
 #![allow(clippy::needless_range_loop)]
 
 pub mod delay;
@@ -50,7 +50,7 @@ pub type Vec2 = nalgebra::Vector2<f64>;
 /// A 2×2 matrix: `M`, `C`, `J`.
 pub type Mat2 = nalgebra::Matrix2<f64>;
 
-/// State of one leg in model angles (MODEL.md "Frames and angles").
+/// State of one leg in model angles (docs/model.md §Frames and angles).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct LegState {
     /// Motor angles `θ = (θ0, θ1)`, rad, from the downward vertical, positive toward +x.

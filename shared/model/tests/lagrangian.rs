@@ -1,5 +1,5 @@
-//! An independent check of the closed-form dynamics at any state: the Lagrangian is written
-//! here straight from MODEL.md's text (positions by `atan2` and link geometry, velocities by
+//! An independent check of the closed-form dynamics at any state: the Lagrangian is written here
+//! straight from docs/model.md's text (positions by `atan2` and link geometry, velocities by
 //! central differences of positions), and M, G and C are recovered numerically from it.
 
 use proprio_model::dynamics::{
@@ -12,7 +12,7 @@ fn u(a: f64) -> Vec2 {
     Vec2::new(a.sin(), -a.cos())
 }
 
-/// Knees, toe and lower-link angles of MODEL.md, from θ alone.
+/// Knees, toe and lower-link angles of docs/model.md §Kinematics, from θ alone.
 struct Pose {
     knee: [Vec2; 2],
     toe: Vec2,
@@ -29,7 +29,7 @@ fn pose(p: &LegParams, th: Vec2) -> Pose {
     Pose { knee, toe, beta }
 }
 
-/// Kinetic energy T(θ, θ̇) of MODEL.md, velocities by central differences along θ̇.
+/// Kinetic energy T(θ, θ̇) (docs/model.md), velocities by central differences along θ̇.
 fn kinetic(p: &LegParams, th: Vec2, dth: Vec2) -> f64 {
     let h = 1e-6;
     let (a, b) = (pose(p, th + h * dth), pose(p, th - h * dth));

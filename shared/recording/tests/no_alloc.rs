@@ -1,7 +1,7 @@
-//! Pushing into the recorder allocates nothing (DESIGN.md: real-time paths allocate nothing
-//! after start-up), whether the record fits, is dropped, or waits in Block mode. Counted with
-//! the testkit's allocator, which tallies the current thread's allocations only: the writer
-//! thread's serialisation is not counted, as intended.
+//! Pushing into the recorder allocates nothing (docs/design.md §Real-time rules: real-time paths
+//! allocate nothing after start-up), whether the record fits, is dropped, or waits in Block mode.
+//! Counted with the testkit's allocator, which tallies the current thread's allocations only: the
+//! writer thread's serialisation is not counted, as intended.
 
 mod common;
 

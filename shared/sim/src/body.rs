@@ -1,11 +1,11 @@
-//! The robot's body (MODEL.md "Frames and angles" and "The simulated world"): a planar rigid
+//! The robot's body (docs/model.md §Frames and angles and §Simulated world): a planar rigid
 //! body with position `(x, z)` of its centre and pitch `α` (nose-up positive), its outline for
 //! collisions, and its semi-implicit Euler step.
 //!
 //! Body frame: x forward, z up, origin at the centre; the body's x axis in the world is
 //! `(cos α, sin α)`, so a body-frame vector `p` is `R(α)·p` in the world with
 //! `R = [[cos α, −sin α], [sin α, cos α]]` and world gravity `(0, −g)` reads
-//! `Rᵀ·(0, −g) = (−g·sin α, −g·cos α)` in the body (and leg) frame, as MODEL.md says.
+//! `Rᵀ·(0, −g) = (−g·sin α, −g·cos α)` in the body (and leg) frame, as docs/model.md says.
 //!
 //! The legs are light next to the body (each about 0.24 kg against 5.5 kg), so the body's
 //! equations treat them as massless links: the ground force on a toe acts on the body at the

@@ -1,4 +1,4 @@
-//! The contact law of MODEL.md "The simulated world": a spring-damper normal force and
+//! The contact law of docs/model.md §Simulated world: a spring-damper normal force and
 //! regularised Coulomb friction, for the toes and the body outline alike.
 //!
 //! Friction is regularised by a stick spring rather than by velocity: each touching point has

@@ -1,5 +1,5 @@
-//! The body's IMU (MODEL.md "The simulated world"; the board reports orientation, rates and
-//! acceleration, DESIGN.md "Serial protocol"): pitch, pitch rate and the body-frame specific
+//! The body's IMU (docs/model.md §Simulated world; the board reports orientation, rates and
+//! acceleration, docs/design.md §Serial protocol): pitch, pitch rate and the body-frame specific
 //! force, each with seeded Gaussian noise from `[sensors]`.
 //!
 //! The world is sagittal, so roll, yaw, their rates and the lateral acceleration are zero and

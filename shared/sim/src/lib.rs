@@ -1,4 +1,4 @@
-//! The simulated world of MODEL.md "The simulated world": a Minitaur-class quadruped's body in
+//! The simulated world of docs/model.md §Simulated world: a Minitaur-class quadruped's body in
 //! the sagittal plane on four legs with the full leg dynamics, on a floor with stairs and box
 //! obstacles, with an IMU and a record of the truth. The simulated motor board (fakeboard) and
 //! the in-process lockstep runs put it behind the board's tick.
@@ -7,18 +7,18 @@
 //! [`World::tick`] once per 1 ms board tick with the commanded PWM. No I/O, no clock, no
 //! allocation after construction, deterministic for a given scenario and seed.
 //!
-//! | module        | what                                                  | MODEL.md / DESIGN.md           |
-//! |---------------|-------------------------------------------------------|--------------------------------|
-//! | [`scenario`]  | scenario files, defaults, range checks                | DESIGN "Interfaces users touch" |
-//! | [`terrain`]   | floor, stairs, obstacles per side; contact features   | "The simulated world"          |
-//! | [`contact`]   | spring-damper normal force, regularised Coulomb       | "The simulated world"          |
-//! | [`body`]      | rigid body, outline, frames                           | "Frames and angles"            |
-//! | [`world`]     | legs + body + delay + supply, the tick                | "Full dynamics", "Motor, controller, delay" |
-//! | [`imu`]       | pitch, rate, specific force, noise                    | "The simulated world"          |
-//! | [`truth`]     | contact kinds, first contacts, stairs climbed, falls  | DESIGN "summary.json"          |
-//! | [`rng`]       | seeded xoshiro256++ and Gaussian noise                |                                |
+//! | module | what | docs/ |
+//! |---|---|---|
+//! | [`scenario`] | scenario files, defaults, range checks | scenarios.md |
+//! | [`terrain`] | floor, stairs, obstacles per side; contact kinds | model.md §Simulated world |
+//! | [`contact`] | spring-damper normal force, regularised Coulomb | model.md §Simulated world |
+//! | [`body`] | rigid body, outline, frames | model.md §Frames and angles |
+//! | [`world`] | legs, body, delay, supply: the tick | model.md §Full dynamics, §Actuation delay |
+//! | [`imu`] | pitch, rate, specific force, noise | model.md §Simulated world |
+//! | [`truth`] | contact kinds, first contacts, stairs climbed, falls | outputs.md §summary.json |
+//! | [`rng`] | seeded xoshiro256++ and Gaussian noise | |
 
-// The equations index legs and motors by number, as MODEL.md writes them.
+// The equations index legs and motors by number, as docs/model.md writes them.
 #![allow(clippy::needless_range_loop)]
 
 pub mod body;

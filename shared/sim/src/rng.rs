@@ -1,4 +1,4 @@
-//! The world's seeded noise source (MODEL.md "The simulated world": sensors are noisy, so
+//! The world's seeded noise source (docs/model.md §Simulated world: sensors are noisy, so
 //! residuals are never zero by construction): xoshiro256++ seeded through SplitMix64, Gaussian
 //! samples by the Box–Muller transform.
 //!

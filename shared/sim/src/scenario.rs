@@ -1,6 +1,6 @@
-//! Scenario files (`config/scenarios/*.toml`, DESIGN.md "Interfaces users touch"): the world
+//! Scenario files (`config/scenarios/*.toml`, docs/scenarios.md): the world
 //! (stairs, obstacles, friction, a held body), where the robot starts, the truth parameters of
-//! the simulated robot (MODEL.md "The simulated world": truth may differ from the observer's
+//! the simulated robot (docs/model.md §Simulated world: truth may differ from the observer's
 //! nominal model), sensor quality, the supply, link faults for the simulated board, and the run.
 //!
 //! Parsed with unknown keys refused (`deny_unknown_fields`) and range-checked through

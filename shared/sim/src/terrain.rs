@@ -1,4 +1,4 @@
-//! The terrain of MODEL.md "The simulated world": a polyline in the sagittal plane made of the
+//! The terrain of docs/model.md §Simulated world: a polyline in the sagittal plane made of the
 //! floor (z = 0), a staircase ending in a 2 m landing, and box obstacles resting on whatever
 //! is under them. There is one terrain per side (the left legs 0, 2 and the right legs 1, 3
 //! each meet their own side's obstacles) and one for the body, the union of both.

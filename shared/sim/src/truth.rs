@@ -1,4 +1,4 @@
-//! What really happened (DESIGN.md "summary.json ... the simulated board's truth events"): the
+//! What really happened (docs/model.md §Simulated world; in docs/outputs.md §summary.json): the
 //! first contact of each toe with each stair and each obstacle, the body touching the
 //! terrain, the stairs climbed and the fall, each with its time, for holding the observer's
 //! detections against.

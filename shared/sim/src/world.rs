@@ -1,9 +1,9 @@
-//! The simulated world of MODEL.md "The simulated world", one 1 ms motor-board tick at a
+//! The simulated world of docs/model.md §Simulated world, one 1 ms motor-board tick at a
 //! time: the body on its four legs on the terrain, the actuation delay, the supply, the IMU
 //! and the truth.
 //!
 //! Each tick: the commanded PWM is clamped to ±1 and pushed through each leg's actuation
-//! [`DelayLine`] at the 1 ms tick (MODEL.md "Motor, controller, delay"); then `substeps`
+//! [`DelayLine`] at the 1 ms tick (docs/model.md §Actuation delay); then `substeps`
 //! substeps (default 10 → 0.1 ms), each of which
 //! 1. finds every toe's and the body outline's contacts with the terrain and their forces
 //!    (toe forces from the state at the start of the substep, see [`crate::contact`]);
@@ -89,7 +89,7 @@ pub struct ToeContact {
 pub struct TickOutput {
     /// Simulated time at the end of the tick, s.
     pub time_s: f64,
-    /// True leg states in model angles (MODEL.md "Frames and angles"), legs 0 FL, 1 FR, 2 RL,
+    /// True leg states in model angles (docs/model.md §Frames and angles), legs 0 FL, 1 FR, 2 RL,
     /// 3 RR.
     pub legs: [LegState; 4],
     /// PWM that acted during the tick (clamped, after the actuation delay), model order

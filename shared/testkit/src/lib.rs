@@ -1,6 +1,7 @@
 //! Test support shared by the crates' tests (a dev-dependency only).
 //!
-//! [`CountingAllocator`] checks DESIGN.md's "real-time paths allocate nothing after start-up":
+//! [`CountingAllocator`] checks docs/design.md §Real-time rules, "real-time paths allocate
+//! nothing after start-up":
 //! a test binary installs it as its global allocator and reads [`allocations`] before and
 //! after the code under test. It counts the current thread's allocations only, so tests
 //! running in parallel threads do not disturb each other.

@@ -1,7 +1,7 @@
 //! The simulated motor board as a pure state machine: [`Board::tick`] takes the frames that
 //! arrived since the last tick and advances 1 ms of board time — applies commands, runs the
 //! watchdog, measures, builds and fault-injects the frames to send, and integrates the legs
-//! (see [`crate::physics`], MODEL.md eqs. 1–4 and the delay). No I/O, no clock, and no
+//! (see [`crate::physics`], docs/model.md eqs. 1–4 and the delay). No I/O, no clock, and no
 //! allocation after [`Board::new`]: the bytes to send live in a buffer inside the board.
 //!
 //! Order within a tick at board time `t = k ms`: commands received since the last tick are

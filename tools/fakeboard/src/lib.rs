@@ -1,4 +1,4 @@
-//! The simulated motor board (DESIGN.md "Processes": fakeboard): four Minitaur legs in free
+//! The simulated motor board (docs/design.md §Processes: fakeboard): four Minitaur legs in free
 //! air behind the board's serial protocol, with the board's own watchdog, realistic sensors
 //! and seeded link faults, and a truthful record of everything it did.
 //!
@@ -7,16 +7,16 @@
 //! binary is the shell (serial port or pseudo-terminal, 1 kHz deadlines, signals, report).
 //! The same [`Board`] runs in lockstep inside a test or an in-process simulation.
 //!
-//! | module        | what                                                   | MODEL.md             |
-//! |---------------|--------------------------------------------------------|----------------------|
-//! | [`board`]     | the tick: commands, watchdog, frames, physics          | —                    |
-//! | [`physics`]   | free-air legs, RK4 substeps, actuation delay           | eqs. 1–4, delay `d`  |
-//! | [`sensors`]   | encoders (quantised, noisy), rates, supply, IMU        | frames and angles    |
-//! | [`faults`]    | corruption, drops, duplicates, garbage, stall          | —                    |
-//! | [`watchdog`]  | command timeout latch and arming                       | —                    |
-//! | [`pacing`]    | simulation only: the world waits for a stalled host    | —                    |
-//! | [`config`]    | board settings, truth scaling, initial pose            | Table I              |
-//! | [`report`]    | counters, JSON report, sent-frame log                  | —                    |
+//! | module        | what                                                   | docs/model.md       |
+//! |---------------|--------------------------------------------------------|---------------------|
+//! | [`board`]     | the tick: commands, watchdog, frames, physics          | —                   |
+//! | [`physics`]   | free-air legs, RK4 substeps, actuation delay           | eqs. 1–4, delay `d` |
+//! | [`sensors`]   | encoders (quantised, noisy), rates, supply, IMU        | frames and angles   |
+//! | [`faults`]    | corruption, drops, duplicates, garbage, stall          | —                   |
+//! | [`watchdog`]  | command timeout latch and arming                       | —                   |
+//! | [`pacing`]    | simulation only: the world waits for a stalled host    | —                   |
+//! | [`config`]    | board settings, truth scaling, initial pose            | Table I             |
+//! | [`report`]    | counters, JSON report, sent-frame log                  | —                   |
 //! | `proprio_sim::rng` | the seeded noise source, shared with the world | — |
 //!
 //! ```

@@ -1,8 +1,8 @@
 //! The truth the board simulates: four legs in free air (hips fixed to a level, still body,
-//! pitch 0), each integrated with the full model of paper eq. 1 (MODEL.md "Full dynamics":
+//! pitch 0), each integrated with the full model of paper eq. 1 (docs/model.md §Full dynamics:
 //! Coriolis, gravity, motor viscous/Coulomb/static friction, joint viscous friction), driven
 //! through the motor model of eqs. 2–4 (`τ = Kt·(0.95·V·PWM − Kt·θ̇)/R`) after the actuation
-//! delay `d` (MODEL.md "Motor, controller, delay"). RK4 at a substep of the 1 ms tick.
+//! delay `d` (docs/model.md §Actuation delay). RK4 at a substep of the 1 ms tick.
 //! Or, with a scenario, the whole robot in its world ([`Physics::World`]).
 
 use proprio_model::{

@@ -2,7 +2,7 @@
 //! turned into a wire [`State`] in the raw motor frame.
 //!
 //! Positions: true model angle plus Gaussian noise, mapped model → raw with
-//! [`HardwareMap::to_raw`] (MODEL.md "Frames and angles": `raw = direction·θ + offset`), then
+//! [`HardwareMap::to_raw`] (docs/model.md §Frames and angles: `raw = direction·θ + offset`), then
 //! quantised to `2π/2^bits` — in the raw frame, because the encoder counts in its own frame.
 //! Noise before quantisation models the analogue noise in front of the encoder's converter, so
 //! every reported angle is a whole number of counts (up to the wire's 1 µrad rounding).

@@ -1,4 +1,4 @@
-//! The board's command watchdog and arming (DESIGN.md "Serial protocol"; wire crate
+//! The board's command watchdog and arming (docs/design.md §Serial protocol; wire crate
 //! `Status`/`CommandFlags`).
 //!
 //! - No valid command for `timeout` ticks → the timeout latches: PWM is forced to zero and

@@ -1,5 +1,5 @@
-//! `Board::tick` allocates nothing after construction, faults and all (DESIGN.md:
-//! "Real-time paths allocate nothing after start-up").
+//! `Board::tick` allocates nothing after construction, faults and all (docs/design.md
+//! §Real-time rules: "Real-time paths allocate nothing after start-up").
 
 mod common;
 

@@ -51,7 +51,7 @@ struct Cli {
 #[allow(clippy::large_enum_variant)]
 #[derive(Subcommand)]
 enum Command {
-    /// The leg model of MODEL.md.
+    /// The leg model (docs/model.md).
     Model {
         #[command(subcommand)]
         command: ModelCommand,

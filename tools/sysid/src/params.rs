@@ -2,7 +2,7 @@
 //! armature resistance, rotor inertia of the motor, and time delay"), how they are chosen and
 //! how a candidate vector maps onto the model's [`LegParams`].
 //!
-//! **I1 and Jr are not separately identifiable** in the model of MODEL.md: both enter only
+//! **I1 and Jr are not separately identifiable** in the model of docs/model.md: both enter only
 //! through the hip-axis inertia of each upper link with its rotor,
 //! `I_u = I1 + m1·(l1/2)² + Jr` ([`LegParams::upper_inertia_about_hip`]) — the rotor and the
 //! upper link turn at the same rate θ̇_i, nothing else in the dynamics sees either. So when both
