@@ -3,7 +3,7 @@
 //!
 //! Why: on the shared virtual machines proprio is developed and tested on, a process is
 //! descheduled for tens of ms a few times a second, even at real-time priority with nothing
-//! else running (README, *Multi-process runs and host pacing*). Most such stalls stop every
+//! else running (docs/results.md §Multi-process runs). Most such stalls stop every
 //! process at once; the board then stalls with the host and lets its clock slip, and nothing
 //! happens that the robot would see. The rest stop one virtual CPU: the gateway, observer or behavior on it stops
 //! while the simulated board on the other goes on, and the simulated robot falls under a stale

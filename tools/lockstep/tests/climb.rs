@@ -166,7 +166,7 @@ fn the_brick_is_an_obstacle_on_the_right_leg_that_hit_it_and_the_robot_recovers_
     let recover = changes.iter().position(|c| c.to == Mode::Recover).expect("a recovery");
     assert_eq!(changes[recover].leg.map(|l| l.index() as u8), Some(leg));
     // The bound completes after the recovery and the climb goes on to the top (for this
-    // scenario's seed; 29 of seeds 1-40 do, see the README).
+    // scenario's seed; other seeds: docs/results.md §Climb in lockstep).
     assert!(changes[recover + 1..]
         .iter()
         .any(|c| matches!(c.to, Mode::BoundFront | Mode::BoundRear)));

@@ -99,7 +99,7 @@ pub struct ServiceArgs {
     #[arg(long, default_value = "config/gateway.toml")]
     pub gateway_config: PathBuf,
     /// Do not ask for real-time (SCHED_FIFO) priority for the board, gateway, behavior and
-    /// observer (see the README: without it a busy machine stalls the 1 kHz loop).
+    /// observer (see docs/design.md §Lifecycle: without it a busy machine stalls the 1 kHz loop).
     #[arg(long)]
     pub no_realtime: bool,
 }
