@@ -32,6 +32,10 @@ use plotters::style::{Color as _, FontStyle};
 use std::path::{Path, PathBuf};
 use std::sync::Once;
 
+mod figure;
+
+use figure::Figure;
+
 /// Why a figure could not be drawn or written.
 #[derive(Debug, thiserror::Error)]
 pub enum PlotError {
@@ -222,7 +226,7 @@ pub struct Ranges {
     pub y: (f64, f64),
 }
 
-/// The files [`TimeSeries::write`] wrote.
+/// The files a figure's `write` wrote.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Written {
     pub png: PathBuf,
@@ -298,18 +302,11 @@ impl<'a> TimeSeries<'a> {
         self
     }
 
-    fn err_draw(&self, e: impl std::fmt::Display) -> PlotError {
-        PlotError::Draw { title: self.title.clone(), message: e.to_string() }
-    }
-
     /// Checks the figure and computes the axes' ranges: x spans the finite data exactly, y the
     /// finite data with a 5 % margin (a flat series gets ±1, or ±10 % of its value). Explicit
     /// ranges are used as given.
     pub fn ranges(&self) -> Result<Ranges, PlotError> {
-        let (w, h) = self.size;
-        if w < 200 || h < 150 {
-            return Err(PlotError::Size { title: self.title.clone(), width: w, height: h });
-        }
+        figure::check_size(&self.title, self.size)?;
         for s in &self.series {
             if s.x.len() != s.y.len() {
                 return Err(PlotError::LengthMismatch {
@@ -356,54 +353,17 @@ impl<'a> TimeSeries<'a> {
 
     /// The figure as an SVG document.
     pub fn render_svg(&self) -> Result<String, PlotError> {
-        let ranges = self.ranges()?;
-        register_fonts();
-        let mut out = String::new();
-        {
-            let root = SVGBackend::with_string(&mut out, self.size).into_drawing_area();
-            self.draw(&root, ranges)?;
-            root.present().map_err(|e| self.err_draw(e))?;
-        }
-        Ok(out)
+        figure::render_svg(self)
     }
 
     /// The figure as a PNG file's bytes (8-bit RGB).
     pub fn render_png(&self) -> Result<Vec<u8>, PlotError> {
-        let ranges = self.ranges()?;
-        register_fonts();
-        let (w, h) = self.size;
-        let mut rgb = vec![0u8; w as usize * h as usize * 3];
-        {
-            let root = BitMapBackend::with_buffer(&mut rgb, self.size).into_drawing_area();
-            self.draw(&root, ranges)?;
-            root.present().map_err(|e| self.err_draw(e))?;
-        }
-        let mut bytes = Vec::new();
-        let png_err = |source| PlotError::Png { title: self.title.clone(), source };
-        {
-            let mut encoder = png::Encoder::new(&mut bytes, w, h);
-            encoder.set_color(png::ColorType::Rgb);
-            encoder.set_depth(png::BitDepth::Eight);
-            let mut writer = encoder.write_header().map_err(png_err)?;
-            writer.write_image_data(&rgb).map_err(png_err)?;
-            writer.finish().map_err(png_err)?;
-        }
-        Ok(bytes)
+        figure::render_png(self)
     }
 
     /// Writes `dir/stem.png` and `dir/stem.svg` (creating `dir`).
     pub fn write(&self, dir: &Path, stem: &str) -> Result<Written, PlotError> {
-        let png = self.render_png()?;
-        let svg = self.render_svg()?;
-        std::fs::create_dir_all(dir)
-            .map_err(|source| PlotError::Io { path: dir.to_path_buf(), source })?;
-        let files =
-            Written { png: dir.join(format!("{stem}.png")), svg: dir.join(format!("{stem}.svg")) };
-        std::fs::write(&files.png, png)
-            .map_err(|source| PlotError::Io { path: files.png.clone(), source })?;
-        std::fs::write(&files.svg, svg)
-            .map_err(|source| PlotError::Io { path: files.svg.clone(), source })?;
-        Ok(files)
+        figure::write(self, dir, stem)
     }
 
     /// The legend's entries: spans (one per distinct label), series, in drawing order.
@@ -423,7 +383,7 @@ impl<'a> TimeSeries<'a> {
         entries
     }
 
-    fn draw<DB: DrawingBackend>(
+    fn draw_ranges<DB: DrawingBackend>(
         &self,
         root: &DrawingArea<DB, Shift>,
         ranges: Ranges,
@@ -522,6 +482,27 @@ impl<'a> TimeSeries<'a> {
                 .map_err(e)?;
         }
         Ok(())
+    }
+}
+
+impl Figure for TimeSeries<'_> {
+    fn title(&self) -> &str {
+        &self.title
+    }
+
+    fn size(&self) -> (u32, u32) {
+        self.size
+    }
+
+    fn check(&self) -> Result<(), PlotError> {
+        self.ranges().map(|_| ())
+    }
+
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), PlotError>
+    where
+        DB::ErrorType: 'static,
+    {
+        self.draw_ranges(root, self.ranges()?)
     }
 }
 
