@@ -39,12 +39,20 @@ use figure::Figure;
 /// Why a figure could not be drawn or written.
 #[derive(Debug, thiserror::Error)]
 pub enum PlotError {
-    /// Nothing to draw: no series, or no finite point in any of them.
-    #[error("figure `{title}`: no data to plot (no series, or no finite point in any series)")]
+    /// Nothing to draw: a time series without a finite point in any series (or without a
+    /// series), a heat map without a row or without a column, bars without a bar.
+    #[error(
+        "figure `{title}`: no data to plot (no series with a finite point, no heat-map cell, or \
+         no bar)"
+    )]
     Empty { title: String },
     /// A series whose x and y slices differ in length.
     #[error("figure `{title}`: series `{name}` has {x} x values but {y} y values")]
     LengthMismatch { title: String, name: String, x: usize, y: usize },
+    /// Input whose shape does not fit the figure: a heat map whose values or labels are not
+    /// rows × columns.
+    #[error("figure `{title}`: {message}")]
+    Shape { title: String, message: String },
     /// A figure too small to hold its axes.
     #[error("figure `{title}`: {width}×{height} px is too small (at least 200×150)")]
     Size { title: String, width: u32, height: u32 },
