@@ -33,8 +33,10 @@ use std::path::{Path, PathBuf};
 use std::sync::Once;
 
 mod figure;
+mod heatmap;
 
 use figure::Figure;
+pub use heatmap::HeatMap;
 
 /// Why a figure could not be drawn or written.
 #[derive(Debug, thiserror::Error)]
