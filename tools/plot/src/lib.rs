@@ -32,9 +32,11 @@ use plotters::style::{Color as _, FontStyle};
 use std::path::{Path, PathBuf};
 use std::sync::Once;
 
+mod bars;
 mod figure;
 mod heatmap;
 
+pub use bars::Bars;
 use figure::Figure;
 pub use heatmap::HeatMap;
 
