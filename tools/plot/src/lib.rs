@@ -33,10 +33,12 @@ use std::path::{Path, PathBuf};
 use std::sync::Once;
 
 mod bars;
+mod cdf;
 mod figure;
 mod heatmap;
 
 pub use bars::Bars;
+pub use cdf::cdf;
 use figure::Figure;
 pub use heatmap::HeatMap;
 
