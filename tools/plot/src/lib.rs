@@ -1,9 +1,21 @@
 //! `proprio-plot`: the figures proprio writes, on the `plotters` crate, as PNG and SVG.
 //!
-//! Free of proprio's own types: series are plain slices of `f64`. One figure so far,
-//! [`TimeSeries`]: several named lines against a shared x axis, optional shaded x spans (the
-//! expected stance phase of a gait cycle, say), optional vertical event markers, axis labels,
-//! a title and a legend.
+//! Free of proprio's own types: data are plain `f64`s and strings. The figures:
+//!
+//! - [`TimeSeries`]: several named lines against a shared x axis, optional shaded x spans (the
+//!   expected stance phase of a gait cycle, say), optional vertical event markers, axis
+//!   labels, a title and a legend. [`cdf`] turns a sample into the staircase of its empirical
+//!   distribution, to draw as one of its series.
+//! - [`HeatMap`]: a grid of cells coloured red → yellow → green over a value range (a success
+//!   rate over rise × run, say), each with an optional centred label, and a colour bar.
+//! - [`Bars`]: vertical bars with a name under and the value over each (failures by cause).
+//!
+//! Each is built with chained methods and written by `write(dir, stem)` as `dir/stem.png` and
+//! `dir/stem.svg` ([`Written`]), or rendered in memory by `render_png` and `render_svg`. Bad
+//! input is a [`PlotError`], never a panic, and nothing is written: an empty figure (no finite
+//! point, no heat-map cell, no bar) is [`PlotError::Empty`], values or labels that are not rows
+//! × columns [`PlotError::Shape`], a figure under 200×150 px [`PlotError::Size`]. NaN and
+//! infinite values are no value: a gap in a line, a grey heat-map cell, a bar not drawn.
 //!
 //! ```no_run
 //! use proprio_plot::{Color, Marker, Series, Span, TimeSeries};
@@ -15,6 +27,12 @@
 //!     .marker(Marker::new(500.0, "touchdown"));
 //! let files = fig.write(std::path::Path::new("out"), "residual").unwrap();
 //! println!("{} {}", files.png.display(), files.svg.display());
+//!
+//! let (x, y) = proprio_plot::cdf(&[0.8, 1.2, 0.9, 2.5]);
+//! TimeSeries::new("Time to climb", "time (s)", "fraction of trials")
+//!     .series(Series::new("all", &x, &y))
+//!     .write(std::path::Path::new("out"), "climb_cdf")
+//!     .unwrap();
 //! ```
 //!
 //! # Fonts
