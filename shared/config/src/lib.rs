@@ -10,8 +10,18 @@
 //!
 //! Later crates add their own files (gait, observer, gateway, scenarios) with [`load`] and a
 //! [`Validate`] impl built from [`Check`].
+//!
+//! A command-line flag that overrides a key goes through the same check, after the override
+//! ([`check_overrides`]), and the failure names the flag:
+//!
+//! ```text
+//! --command-timeout-ms = NaN is out of range (allowed: 1 to 1000); it overrides safety.command_timeout_ms of config/gateway.toml
+//! ```
+//!
+//! Flags that set no file's key are checked as clap parses them, by the parsers of [`cli`].
 
 mod check;
+pub mod cli;
 pub mod hardware;
 pub mod robot;
 
@@ -34,6 +44,9 @@ pub enum ConfigError {
     /// A value of the right type outside its allowed range.
     #[error("{file}: {key} = {value} is out of range (allowed: {allowed})")]
     OutOfRange { file: PathBuf, key: String, value: String, allowed: String },
+    /// A command-line flag's value for a key of `file` outside the key's allowed range.
+    #[error("{flag} = {value} is out of range (allowed: {allowed}); it overrides {key} of {file}")]
+    Flag { flag: String, file: PathBuf, key: String, value: String, allowed: String },
 }
 
 /// A configuration that can check its own values.
@@ -50,6 +63,23 @@ pub fn parse<T: DeserializeOwned + Validate>(file: &Path, text: &str) -> Result<
     value.validate(&mut check);
     check.finish()?;
     Ok(value)
+}
+
+/// Checks `value`, read from `file`, again after command-line flags replaced some of its keys:
+/// the file's own [`Validate`], so that a flag has exactly the range of the key it overrides.
+/// `flags` lists `(key, flag, given)`; a failure of the key of a given flag names the flag
+/// ([`ConfigError::Flag`]), any other failure (a key checked against an overridden one) the
+/// key of the file, as [`load`] would.
+pub fn check_overrides<T: Validate>(
+    value: &T,
+    file: &Path,
+    flags: &[(&str, &str, bool)],
+) -> Result<(), ConfigError> {
+    let given: Vec<(&str, &str)> =
+        flags.iter().filter(|(_, _, given)| *given).map(|&(key, flag, _)| (key, flag)).collect();
+    let mut check = Check::with_flags(file, &given);
+    value.validate(&mut check);
+    check.finish()
 }
 
 /// Reads, parses and validates one configuration file.
