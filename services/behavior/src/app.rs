@@ -57,7 +57,7 @@ pub struct BehaviorArgs {
     #[arg(long)]
     pub scenario: Option<PathBuf>,
     /// Stop after this many seconds (default: run until SIGINT/SIGTERM).
-    #[arg(long)]
+    #[arg(long, value_parser = proprio_config::cli::seconds)]
     pub seconds: Option<f64>,
     /// Write cycles, compute times and mode changes as JSON to this file at exit.
     #[arg(long)]

@@ -41,11 +41,11 @@ pub struct GatewayArgs {
     /// iceoryx2 service prefix (overrides bus.prefix).
     #[arg(long)]
     pub prefix: Option<String>,
-    /// Command timeout in ms (overrides safety.command_timeout_ms).
+    /// Command timeout in ms (overrides safety.command_timeout_ms, and has its range).
     #[arg(long)]
     pub command_timeout_ms: Option<f64>,
     /// Stop after this many seconds (default: run until SIGINT/SIGTERM).
-    #[arg(long)]
+    #[arg(long, value_parser = proprio_config::cli::seconds)]
     pub seconds: Option<f64>,
     /// Write the final link counters and latencies as JSON to this file.
     #[arg(long)]
@@ -78,6 +78,19 @@ pub fn run(args: &GatewayArgs) -> anyhow::Result<()> {
     if let Some(ms) = args.command_timeout_ms {
         cfg.safety.command_timeout_ms = ms;
     }
+    proprio_config::check_overrides(
+        &cfg,
+        &args.config,
+        &[
+            ("serial.port", "--port", args.port.is_some()),
+            ("bus.prefix", "--prefix", args.prefix.is_some()),
+            (
+                "safety.command_timeout_ms",
+                "--command-timeout-ms",
+                args.command_timeout_ms.is_some(),
+            ),
+        ],
+    )?;
     let map = robot.hardware_map().ok_or_else(|| anyhow!("robot.toml: inconsistent motor_map"))?;
     let limits = Limits {
         command_timeout_ns: (cfg.safety.command_timeout_ms * 1e6) as u64,

@@ -71,13 +71,14 @@ pub struct ObserverArgs {
     #[arg(long, default_value = "config/gait.toml")]
     pub gait: PathBuf,
     /// Stop after this many seconds (default: run until SIGINT/SIGTERM).
-    #[arg(long)]
+    #[arg(long, value_parser = proprio_config::cli::seconds)]
     pub seconds: Option<f64>,
     /// Write cycles, detections and compute times as JSON to this file at exit.
     #[arg(long)]
     pub report: Option<PathBuf>,
-    /// How long to wait for the command computed from a state before using the newest one, µs.
-    #[arg(long, default_value_t = 500)]
+    /// How long to wait for the command computed from a state before using the newest one, µs
+    /// (0 to 1000000: at most the gateway's longest command timeout, 1 s).
+    #[arg(long, default_value_t = 500, value_parser = proprio_config::cli::count(0u64..=1_000_000))]
     pub command_wait_us: u64,
 }
 
