@@ -118,7 +118,7 @@ pub struct Table2Args {
     #[arg(long, default_value = "config/scenarios/flat.toml")]
     floor_scenario: PathBuf,
     /// Trot periods run before the measured one.
-    #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u32).range(1..=100))]
+    #[arg(long, default_value_t = 3, value_parser = proprio_config::cli::count(1u32..=100))]
     settle_cycles: u32,
 }
 

@@ -6,11 +6,10 @@
 //! itself armed: a timeout latched later stays latched, as a board fault should, until a
 //! command source is started again.
 
-use crate::args::parse_pair;
 use anyhow::Context;
 use clap::Args;
 use proprio_bus::{monotonic_ns, Bus, Command, State, Topic, Wake, NUM_LEGS};
-use proprio_config::RobotConfig;
+use proprio_config::{cli, RobotConfig};
 use proprio_model::motor::{pd, PdGains};
 use proprio_model::{inverse_kinematics, Vec2};
 use proprio_wire::Status;
@@ -29,20 +28,21 @@ pub struct HoldArgs {
     /// Robot description.
     #[arg(long, default_value = "config/robot.toml")]
     pub robot: PathBuf,
-    /// Toe point to hold, x,z in m in each leg's frame.
-    #[arg(long, value_name = "X,Z", value_parser = parse_pair, allow_hyphen_values = true, default_value = "0.0,-0.2")]
+    /// Toe point to hold, x,z in m in each leg's frame (each -0.3 to 0.3, as a scenario's
+    /// robot.toe_x and toe_z).
+    #[arg(long, value_name = "X,Z", value_parser = cli::pair(-0.3, 0.3), allow_hyphen_values = true, default_value = "0.0,-0.2")]
     pub toe: [f64; 2],
-    /// Proportional gain, PWM per rad.
-    #[arg(long, default_value_t = 0.9)]
+    /// Proportional gain, PWM per rad (0 to 100, as gait.toml's pd.kp).
+    #[arg(long, default_value_t = 0.9, value_parser = cli::within(0.0, 100.0))]
     pub kp: f64,
-    /// Derivative gain, PWM per rad/s.
-    #[arg(long, default_value_t = 0.01)]
+    /// Derivative gain, PWM per rad/s (0 to 10, as gait.toml's pd.kd).
+    #[arg(long, default_value_t = 0.01, value_parser = cli::within(0.0, 10.0))]
     pub kd: f64,
     /// Stop after this many seconds (default: until SIGINT/SIGTERM).
-    #[arg(long)]
+    #[arg(long, value_parser = cli::seconds)]
     pub seconds: Option<f64>,
     /// Board time (s) after the first state from which the holding error counts as settled.
-    #[arg(long, default_value_t = 1.0)]
+    #[arg(long, default_value_t = 1.0, value_parser = cli::within(0.0, cli::MAX_SECONDS))]
     pub settle_s: f64,
     /// Print a JSON summary on stdout at exit.
     #[arg(long)]

@@ -6,6 +6,7 @@
 use crate::supervise::{expect_line, Service};
 use anyhow::{bail, Context};
 use clap::Args;
+use proprio_config::cli;
 use serde_json::{json, Value};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -16,13 +17,13 @@ use tracing::info;
 #[derive(Args, Debug)]
 pub struct LoopbackArgs {
     /// How long to hold the legs, s.
-    #[arg(long, default_value_t = 10.0)]
+    #[arg(long, default_value_t = 10.0, value_parser = cli::seconds)]
     pub seconds: f64,
-    /// Probability that the board corrupts each byte it sends.
-    #[arg(long, default_value_t = 0.0)]
+    /// Probability that the board corrupts each byte it sends (0 to 1).
+    #[arg(long, default_value_t = 0.0, value_parser = cli::within(0.0, 1.0))]
     pub corrupt_rate: f64,
-    /// Probability that the board drops each frame it sends.
-    #[arg(long, default_value_t = 0.0)]
+    /// Probability that the board drops each frame it sends (0 to 1).
+    #[arg(long, default_value_t = 0.0, value_parser = cli::within(0.0, 1.0))]
     pub drop_rate: f64,
     /// Seed of the board's noise and faults.
     #[arg(long, default_value_t = 1)]
@@ -49,14 +50,6 @@ fn s(p: &Path) -> String {
 }
 
 pub fn run(args: &LoopbackArgs) -> anyhow::Result<()> {
-    for (key, rate) in [("--corrupt-rate", args.corrupt_rate), ("--drop-rate", args.drop_rate)] {
-        if !(0.0..=1.0).contains(&rate) {
-            bail!("{key} {rate} is out of range (allowed: 0 to 1)");
-        }
-    }
-    if !(args.seconds > 0.0 && args.seconds.is_finite()) {
-        bail!("--seconds {} is out of range (allowed: > 0)", args.seconds);
-    }
     let nanos = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH)?.subsec_nanos();
     let prefix = format!("proprio-loopback-{}-{nanos}", std::process::id());
     let dir = std::env::temp_dir().join(&prefix);
@@ -123,6 +116,7 @@ fn run_in(args: &LoopbackArgs, prefix: &str, dir: &Path) -> anyhow::Result<()> {
     )?;
     let holder_out = holder.take_stdout().context("holder stdout")?;
     let (holder_json, _) = std::thread::scope(|scope| {
+        // `--seconds` is at most `cli::MAX_SECONDS`: this is a `Duration`.
         let reader = scope.spawn(move || {
             expect_line(holder_out, "", Duration::from_secs_f64(args.seconds + 30.0))
         });

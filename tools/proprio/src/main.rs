@@ -20,7 +20,6 @@
 //! alone builds everything a run starts: the supervisor starts `proprio <service>` children
 //! from its own executable.
 
-mod args;
 mod experiment;
 mod hold;
 mod loopback;

@@ -1,25 +1,29 @@
 //! `proprio model eval`: M, C, G, J, toe and energy of one leg at a given state, for checking
 //! the model by hand or from scripts (`--json`).
 
-use crate::args::parse_pair;
 use anyhow::Context;
 use clap::Args;
-use proprio_config::RobotConfig;
+use proprio_config::{cli, RobotConfig};
 use proprio_model::dynamics::{coriolis_matrix, energy, gravity, mass_matrix};
 use proprio_model::{LegKinematics, LegState, Mat2, Vec2};
 use serde_json::json;
 use std::path::PathBuf;
 
+/// The largest |angle| accepted, rad (16 turns): any angle of the leg, and every output finite.
+const MAX_ANGLE: f64 = 100.0;
+/// The largest |rate| accepted, rad/s: far beyond the motors', and every output finite.
+const MAX_RATE: f64 = 10_000.0;
+
 #[derive(Args, Debug)]
 pub struct EvalArgs {
-    /// Motor angles θ0,θ1 in rad (model frame, from the downward vertical).
-    #[arg(long, value_name = "A,B", value_parser = parse_pair, allow_hyphen_values = true)]
+    /// Motor angles θ0,θ1 in rad (model frame, from the downward vertical), each -100 to 100.
+    #[arg(long, value_name = "A,B", value_parser = cli::pair(-MAX_ANGLE, MAX_ANGLE), allow_hyphen_values = true)]
     theta: [f64; 2],
-    /// Motor rates θ̇0,θ̇1 in rad/s.
-    #[arg(long, value_name = "C,D", value_parser = parse_pair, allow_hyphen_values = true, default_value = "0,0")]
+    /// Motor rates θ̇0,θ̇1 in rad/s, each -10000 to 10000.
+    #[arg(long, value_name = "C,D", value_parser = cli::pair(-MAX_RATE, MAX_RATE), allow_hyphen_values = true, default_value = "0,0")]
     dtheta: [f64; 2],
-    /// Body pitch in rad, nose-up positive (tilts gravity in the leg frame).
-    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+    /// Body pitch in rad, nose-up positive (tilts gravity in the leg frame), -100 to 100.
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true, value_parser = cli::within(-MAX_ANGLE, MAX_ANGLE))]
     pitch: f64,
     /// Robot description (Table I).
     #[arg(long, default_value = "config/robot.toml")]

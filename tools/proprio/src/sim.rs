@@ -55,7 +55,7 @@ use proprio_behavior::app::{mode_name, task_of, trace_change};
 use proprio_bus::{
     qos, BehaviorStatus, Bus, Command, LinkHealth, Mode, Residuals, State, Topic, Wake,
 };
-use proprio_config::RobotConfig;
+use proprio_config::{cli, RobotConfig};
 use proprio_gait::GaitConfig;
 use proprio_gateway::config::GatewayConfig;
 use proprio_gateway::latency::Histogram;
@@ -124,17 +124,17 @@ pub struct SimArgs {
     /// Seed of the world's noise and faults (default: the scenario's [run] seed).
     #[arg(long)]
     pub seed: Option<u64>,
-    /// Simulated seconds to run (default: the scenario's [run] duration_s).
+    /// Simulated seconds to run (default: the scenario's [run] duration_s, whose range it has).
     #[arg(long)]
     pub seconds: Option<f64>,
     /// With --in-process: the probability per ms that the host stalls the controller (it is
     /// not stepped, and the gateway answers with its last command until that is stale), as a
     /// busy machine does to the processes. 0 to 0.5.
-    #[arg(long, default_value_t = 0.0)]
+    #[arg(long, default_value_t = 0.0, value_parser = cli::within(0.0, 0.5))]
     pub host_stall_rate: f64,
     /// With --in-process: the longest such stall, ms (each lasts 2 to this, uniformly). 2 to
     /// 1000.
-    #[arg(long, default_value_t = HOST_STALL_MAX_MS)]
+    #[arg(long, default_value_t = HOST_STALL_MAX_MS, value_parser = cli::count(2u64..=1000))]
     pub host_stall_max_ms: u64,
     /// Multi-process: let the simulated world run on whatever the host's lag. By default the
     /// simulated board holds its next tick while the host's newest command is more than
@@ -168,7 +168,7 @@ pub struct RunArgs {
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// Stop after this many seconds (default: until Ctrl-C or the behavior is done).
-    #[arg(long)]
+    #[arg(long, value_parser = cli::seconds)]
     pub seconds: Option<f64>,
     #[command(flatten)]
     pub services: ServiceArgs,
@@ -178,9 +178,6 @@ pub struct RunArgs {
 /// supervised as by `proprio sim`, without the simulated board and its truth.
 pub fn run_robot(args: &RunArgs) -> anyhow::Result<()> {
     let seconds = args.seconds.unwrap_or(f64::INFINITY);
-    if seconds.is_nan() || seconds <= 0.0 {
-        bail!("--seconds {seconds} is out of range (allowed: > 0)");
-    }
     let sim = SimArgs {
         scenario: PathBuf::from("(robot)"),
         out: args.out.clone(),
@@ -239,25 +236,21 @@ fn finish(summary: &Summary, plan: &Plan) -> anyhow::Result<()> {
 }
 
 pub fn run(args: &SimArgs) -> anyhow::Result<()> {
-    if let Some(s) = args.seconds {
-        if !(s > 0.0 && s.is_finite() && s <= 86_400.0) {
-            bail!("--seconds {s} is out of range (allowed: > 0 and <= 86400)");
-        }
-    }
-    let rate = args.host_stall_rate;
-    if !(0.0..=0.5).contains(&rate) {
-        bail!("--host-stall-rate {rate} is out of range (allowed: 0 to 0.5)");
-    }
-    if !(2..=1000).contains(&args.host_stall_max_ms) {
-        bail!(
-            "--host-stall-max-ms {} is out of range (allowed: 2 to 1000)",
-            args.host_stall_max_ms
-        );
-    }
-    if rate > 0.0 && !args.in_process {
+    if args.host_stall_rate > 0.0 && !args.in_process {
         bail!("--host-stall-rate needs --in-process (the processes stall by themselves)");
     }
     let scenario = Scenario::load(&args.scenario)?;
+    if let Some(s) = args.seconds {
+        // `--seconds` overrides `[run] duration_s` for the run's length only (the scenario
+        // keeps its own, e.g. a ramp's default length), with the key's check and range.
+        let mut overridden = scenario.clone();
+        overridden.run.duration_s = s;
+        proprio_config::check_overrides(
+            &overridden,
+            &args.scenario,
+            &[("run.duration_s", "--seconds", true)],
+        )?;
+    }
     let seed = args.seed.unwrap_or(scenario.run.seed);
     let duration_s = args.seconds.unwrap_or(scenario.run.duration_s);
     let plan = Plan { scenario, seed, duration_s, out: out_dir(&args.out)?, port: None };

@@ -21,7 +21,7 @@
 
 use anyhow::{bail, Context};
 use indicatif::{ProgressBar, ProgressStyle};
-use proprio_config::RobotConfig;
+use proprio_config::{cli, RobotConfig};
 use proprio_recording::Recording;
 use proprio_sysid::{
     identify, recording_gaps, robot_toml_fragment, DataOptions, Dataset, FitRequest, Param,
@@ -39,15 +39,15 @@ pub struct SysidArgs {
     /// tell them apart.
     #[arg(long, default_value = "I1,I2,Kt,Jr,R,delay")]
     pub params: String,
-    /// Nelder–Mead starts [default: sysid.toml's `fit.starts`].
-    #[arg(long)]
+    /// Nelder–Mead starts, 1 to 64 [default: sysid.toml's `fit.starts`].
+    #[arg(long, value_parser = cli::count(proprio_sysid::config::STARTS))]
     pub starts: Option<usize>,
     /// Seed of the random starts [default: sysid.toml's `fit.seed`].
     #[arg(long)]
     pub seed: Option<u64>,
-    /// Ticks from a command's state to the board's delay line [default: sysid.toml's
+    /// Ticks from a command's state to the board's delay line, 0 to 8 [default: sysid.toml's
     /// `fit.link_lag_ticks`, 2 in the runtime].
-    #[arg(long)]
+    #[arg(long, value_parser = cli::count(proprio_sysid::config::LINK_LAG_TICKS))]
     pub link_lag_ticks: Option<usize>,
     /// Fit a recording whose recorder dropped messages, using only its gap-free segments.
     #[arg(long)]
@@ -73,20 +73,22 @@ pub fn run(a: &SysidArgs) -> anyhow::Result<()> {
     let mut config: SysidConfig = proprio_config::load(&a.sysid_config)
         .context("cannot load the sysid settings (pass --sysid-config FILE)")?;
     if let Some(n) = a.starts {
-        if !(1..=64).contains(&n) {
-            bail!("--starts {n}: allowed 1 to 64");
-        }
         config.fit.starts = n;
     }
     if let Some(s) = a.seed {
         config.fit.seed = s;
     }
     if let Some(l) = a.link_lag_ticks {
-        if l > 8 {
-            bail!("--link-lag-ticks {l}: allowed 0 to 8");
-        }
         config.fit.link_lag_ticks = l;
     }
+    proprio_config::check_overrides(
+        &config,
+        &a.sysid_config,
+        &[
+            ("fit.starts", "--starts", a.starts.is_some()),
+            ("fit.link_lag_ticks", "--link-lag-ticks", a.link_lag_ticks.is_some()),
+        ],
+    )?;
 
     let rec = Recording::open(&a.recording)
         .with_context(|| format!("cannot read the recording {}", a.recording.display()))?;

@@ -36,7 +36,7 @@ pub struct TrotArgs {
     #[arg(long, default_value = "config/gait.toml")]
     pub gait: PathBuf,
     /// Stop after this many seconds (default: until SIGINT/SIGTERM).
-    #[arg(long)]
+    #[arg(long, value_parser = proprio_config::cli::seconds)]
     pub seconds: Option<f64>,
     /// Print a JSON summary on stdout at exit.
     #[arg(long)]

@@ -6,6 +6,12 @@
 use crate::params::{Coord, Param};
 use proprio_config::{Check, Validate};
 use serde::{Deserialize, Serialize};
+use std::ops::RangeInclusive;
+
+/// The allowed `fit.starts` (and `proprio sysid --starts`).
+pub const STARTS: RangeInclusive<usize> = 1..=64;
+/// The allowed `fit.link_lag_ticks` (and `proprio sysid --link-lag-ticks`).
+pub const LINK_LAG_TICKS: RangeInclusive<usize> = 0..=8;
 
 /// The whole of `config/sysid.toml`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -108,8 +114,8 @@ impl Validate for SysidConfig {
             );
         }
         let f = &self.fit;
-        if !(1..=64).contains(&f.starts) {
-            c.fail("fit.starts", f.starts, "1 to 64");
+        if !STARTS.contains(&f.starts) {
+            c.fail("fit.starts", f.starts, format!("{} to {}", STARTS.start(), STARTS.end()));
         }
         if !(1..=200).contains(&f.horizon_ms) {
             c.fail("fit.horizon_ms", f.horizon_ms, "1 to 200");
@@ -126,8 +132,9 @@ impl Validate for SysidConfig {
         }
         c.within("fit.tol_z", f.tol_z, 1e-12, 1.0);
         c.within("fit.tol_f", f.tol_f, 0.0, 1.0);
-        if f.link_lag_ticks > 8 {
-            c.fail("fit.link_lag_ticks", f.link_lag_ticks, "0 to 8");
+        if !LINK_LAG_TICKS.contains(&f.link_lag_ticks) {
+            let allowed = format!("{} to {}", LINK_LAG_TICKS.start(), LINK_LAG_TICKS.end());
+            c.fail("fit.link_lag_ticks", f.link_lag_ticks, allowed);
         }
         c.within("fit.linear_delay_step_ms", f.linear_delay_step_ms, 0.01, 10.0);
         if f.threads > 64 {
