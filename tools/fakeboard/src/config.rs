@@ -4,6 +4,7 @@
 //! names the first bad value.
 
 use std::fmt;
+use std::ops::RangeInclusive;
 
 use proprio_model::Vec2;
 
@@ -146,6 +147,11 @@ impl Default for InitialPose {
     }
 }
 
+/// The allowed [`BoardConfig::board_timeout_ms`] (and `--board-timeout-ms`), ms.
+pub const BOARD_TIMEOUT_MS: RangeInclusive<u32> = 1..=60_000;
+/// The allowed [`BoardConfig::substeps`] (and `--substeps`).
+pub const SUBSTEPS: RangeInclusive<u32> = 1..=1000;
+
 /// Everything the simulated board is configured with besides robot.toml.
 #[derive(Debug, Clone, PartialEq)]
 pub struct BoardConfig {
@@ -224,10 +230,10 @@ impl Default for BoardConfig {
 impl BoardConfig {
     /// Checks every value; the error names the first bad one.
     pub fn validate(&self) -> Result<(), BoardError> {
-        if !(1..=60_000).contains(&self.board_timeout_ms) {
+        if !BOARD_TIMEOUT_MS.contains(&self.board_timeout_ms) {
             return Err(out_of_range("board_timeout_ms", self.board_timeout_ms, "1 to 60000"));
         }
-        if !(1..=1000).contains(&self.substeps) {
+        if !SUBSTEPS.contains(&self.substeps) {
             return Err(out_of_range("substeps", self.substeps, "1 to 1000"));
         }
         if let Some(v) = self.supply_v {

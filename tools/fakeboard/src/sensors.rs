@@ -16,6 +16,9 @@ use proprio_wire::{State, Status};
 use crate::config::{out_of_range, BoardError};
 use proprio_sim::rng::Rng;
 
+/// The allowed [`SensorConfig::encoder_bits`] (and `--encoder-bits`): 0 (ideal) to 24.
+pub const ENCODER_BITS: std::ops::RangeInclusive<u32> = 0..=24;
+
 /// Sensor quality.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SensorConfig {
@@ -48,7 +51,7 @@ impl SensorConfig {
     }
 
     pub(crate) fn validate(&self) -> Result<(), BoardError> {
-        if self.encoder_bits > 24 {
+        if !ENCODER_BITS.contains(&self.encoder_bits) {
             return Err(out_of_range("encoder_bits", self.encoder_bits, "0 (ideal) to 24"));
         }
         if !(self.encoder_noise_rad.is_finite() && (0.0..=0.1).contains(&self.encoder_noise_rad)) {

@@ -338,6 +338,32 @@ fn a_bad_flag_value_is_a_clear_error() {
         .unwrap();
     assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains("drop_rate = 1.5 is out of range"), "{err}");
+    assert!(err.contains("--drop-rate = 1.5 is out of range (allowed: 0 to 1)"), "{err}");
     assert!(out.stdout.is_empty(), "no PTY line for a board that never started");
+}
+
+#[test]
+fn no_flag_value_makes_the_board_panic() {
+    // Refused by clap (exit 2) or by the board's own check (exit 1), with the range; every
+    // flag is tested through `proprio fakeboard` in the repository's tests/flags.rs.
+    for (arg, allowed) in [
+        ("--seconds=1e300", "allowed: 0 to 1000000"),
+        ("--seconds=nan", "allowed: 0 to 1000000"),
+        ("--substeps=0", "allowed: 1 to 1000"),
+        ("--toe=nan,0", "allowed: -0.3 to 0.3"),
+        ("--encoder-noise=inf", "allowed: 0 to 0.1 rad"),
+        ("--truth=Kt=nan", "allowed: > 0 and <= 10"),
+    ] {
+        let out = Process::new(env!("CARGO_BIN_EXE_proprio-fakeboard"))
+            .arg("--robot")
+            .arg(robot_toml())
+            .arg(arg)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(matches!(out.status.code(), Some(1) | Some(2)), "{arg}: {:?} {err}", out.status);
+        assert!(!err.contains("panicked"), "{arg}: {err}");
+        let flag = arg.split('=').next().unwrap();
+        assert!(err.contains(flag) && err.contains(allowed), "{arg}: {err}");
+    }
 }

@@ -2,13 +2,34 @@
 
 use std::path::PathBuf;
 
+use crate::config::{BOARD_TIMEOUT_MS, SUBSTEPS};
+use crate::sensors::ENCODER_BITS;
 use crate::{
-    parse_truth, BoardConfig, FaultConfig, InitialPose, PaceRule, SensorConfig, Stall, TruthScale,
+    parse_truth, BoardConfig, BoardError, FaultConfig, InitialPose, PaceRule, SensorConfig, Stall,
+    TruthScale,
 };
-use anyhow::{bail, Context, Result};
+use anyhow::{anyhow, Context, Result};
 use clap::Parser;
+use proprio_config::cli;
 use proprio_model::Vec2;
 use proprio_sim::Scenario;
+
+/// The flag that sets each key [`BoardConfig::validate`] can name in free air, besides the
+/// `truth.*` ones (`--truth`, `--truth-delay-ms`). With `--scenario` the scenario sets them, and
+/// these flags cannot be given.
+const FLAG_OF_KEY: [(&str, &str); 11] = [
+    ("board_timeout_ms", "--board-timeout-ms"),
+    ("substeps", "--substeps"),
+    ("supply_v", "--supply-v"),
+    ("sag_v_per_s", "--sag-v-per-s"),
+    ("encoder_bits", "--encoder-bits"),
+    ("encoder_noise_rad", "--encoder-noise"),
+    ("velocity_noise_rad_s", "--velocity-noise"),
+    ("corrupt_rate", "--corrupt-rate"),
+    ("drop_rate", "--drop-rate"),
+    ("duplicate_rate", "--duplicate-rate"),
+    ("garbage_rate", "--garbage-rate"),
+];
 
 /// The simulated motor board: four free-air Minitaur legs behind the board's serial protocol,
 /// at 1 kHz of its own clock, with the board's watchdog and seeded link faults.
@@ -22,8 +43,9 @@ pub struct Args {
     /// Serial device to open instead of creating a pseudo-terminal.
     #[arg(long, value_name = "PATH")]
     pub port: Option<String>,
-    /// Baud rate for --port (a pseudo-terminal ignores it).
-    #[arg(long, default_value_t = 3_000_000)]
+    /// Baud rate for --port, 9600 to 100000000 as gateway.toml's serial.baud (a
+    /// pseudo-terminal ignores it).
+    #[arg(long, default_value_t = 3_000_000, value_parser = cli::count(9600u32..=100_000_000))]
     pub baud: u32,
     /// Robot description: Table I parameters, supply, motor map.
     #[arg(long, value_name = "FILE", default_value = "config/robot.toml")]
@@ -43,8 +65,8 @@ pub struct Args {
     /// Write each truth event of the scenario's world here as a JSON line, as it happens.
     #[arg(long, value_name = "PATH", requires = "scenario")]
     pub truth_log: Option<PathBuf>,
-    /// Exit after this much board time, s (default: run until SIGINT/SIGTERM).
-    #[arg(long, value_name = "S")]
+    /// Exit after this much board time, s, 0 to 1000000 (default: run until SIGINT/SIGTERM).
+    #[arg(long, value_name = "S", value_parser = cli::within(0.0, cli::MAX_SECONDS))]
     pub seconds: Option<f64>,
     /// Board id announced in the Hello.
     #[arg(long, default_value_t = BoardConfig::default().board_id)]
@@ -52,14 +74,14 @@ pub struct Args {
     /// Protocol version announced in the Hello (to test that a host refuses a mismatch).
     #[arg(long, value_name = "N", default_value_t = proprio_wire::PROTOCOL_VERSION)]
     pub protocol_version: u16,
-    /// No valid command for this long → zero PWM and a latched watchdog timeout.
-    #[arg(long, value_name = "MS", default_value_t = 50)]
+    /// No valid command for this long → zero PWM and a latched watchdog timeout, 1 to 60000.
+    #[arg(long, value_name = "MS", default_value_t = 50, value_parser = cli::count(BOARD_TIMEOUT_MS))]
     pub board_timeout_ms: u32,
-    /// RK4 substeps per 1 ms tick.
-    #[arg(long, default_value_t = 10)]
+    /// RK4 substeps per 1 ms tick, 1 to 1000.
+    #[arg(long, default_value_t = 10, value_parser = cli::count(SUBSTEPS))]
     pub substeps: u32,
-    /// Encoder resolution, bits per revolution (0: no quantisation).
-    #[arg(long, value_name = "BITS", default_value_t = SensorConfig::default().encoder_bits)]
+    /// Encoder resolution, bits per revolution, 0 (no quantisation) to 24.
+    #[arg(long, value_name = "BITS", default_value_t = SensorConfig::default().encoder_bits, value_parser = cli::count(ENCODER_BITS))]
     pub encoder_bits: u32,
     /// Encoder noise, standard deviation in rad.
     #[arg(long, value_name = "RAD", default_value_t = SensorConfig::default().encoder_noise_rad)]
@@ -80,9 +102,10 @@ pub struct Args {
     /// Truth actuation delay, ms (default: robot.toml's actuation.delay_ms).
     #[arg(long, value_name = "MS")]
     pub truth_delay_ms: Option<f64>,
-    /// Start pose of every leg as a toe point X,Z in the leg frame, m.
-    #[arg(long, value_name = "X,Z", allow_hyphen_values = true)]
-    pub toe: Option<String>,
+    /// Start pose of every leg as a toe point X,Z in the leg frame, m, each -0.3 to 0.3 (as a
+    /// scenario's robot.toe_x and toe_z).
+    #[arg(long, value_name = "X,Z", allow_hyphen_values = true, value_parser = cli::pair(-0.3, 0.3))]
+    pub toe: Option<[f64; 2]>,
     /// Per-byte probability of flipping one bit of a sent frame.
     #[arg(long, value_name = "R", default_value_t = 0.0)]
     pub corrupt_rate: f64,
@@ -95,11 +118,12 @@ pub struct Args {
     /// Per-tick probability of a burst of 1–64 random bytes.
     #[arg(long, value_name = "R", default_value_t = 0.0)]
     pub garbage_rate: f64,
-    /// Start of a stall (nothing sent), ms of board time.
-    #[arg(long, value_name = "T", requires = "stall_ms")]
+    /// Start of a stall (nothing sent), ms of board time, 0 to 86400000 (as a scenario's
+    /// link.stall_at_ms).
+    #[arg(long, value_name = "T", requires = "stall_ms", value_parser = cli::count(0u64..=86_400_000))]
     pub stall_at_ms: Option<u64>,
-    /// Length of the stall, ms.
-    #[arg(long, value_name = "N", requires = "stall_at_ms")]
+    /// Length of the stall, ms, 0 to 3600000 (as a scenario's link.stall_ms).
+    #[arg(long, value_name = "N", requires = "stall_at_ms", value_parser = cli::count(0u64..=3_600_000))]
     pub stall_ms: Option<u64>,
     /// Write the JSON report (counters, truth) here at exit; it also goes to stderr.
     #[arg(long, value_name = "PATH")]
@@ -113,11 +137,11 @@ pub struct Args {
     #[arg(long, value_name = "PREFIX")]
     pub pace_prefix: Option<String>,
     /// Host lag that still runs in real time, board ms (1–1000).
-    #[arg(long, value_name = "MS", default_value_t = PaceRule::default().after_ticks, requires = "pace_prefix")]
+    #[arg(long, value_name = "MS", default_value_t = PaceRule::default().after_ticks, requires = "pace_prefix", value_parser = cli::count(1u64..=1000))]
     pub pace_after_ms: u64,
     /// Longest hold of one tick, ms of wall time (1–60000); a host behind for longer is not
     /// waited for again until it publishes a newer command.
-    #[arg(long, value_name = "MS", default_value_t = PaceRule::default().max_hold_ns / 1_000_000, requires = "pace_prefix")]
+    #[arg(long, value_name = "MS", default_value_t = PaceRule::default().max_hold_ns / 1_000_000, requires = "pace_prefix", value_parser = cli::count(1u64..=60_000))]
     pub pace_max_ms: u64,
 }
 
@@ -125,12 +149,6 @@ impl Args {
     /// The host-pacing rule, if --pace-prefix asks for it.
     pub fn pace_rule(&self) -> Result<Option<(String, PaceRule)>> {
         let Some(prefix) = &self.pace_prefix else { return Ok(None) };
-        if !(1..=1000).contains(&self.pace_after_ms) {
-            bail!("--pace-after-ms {}: must be 1–1000 ms", self.pace_after_ms);
-        }
-        if !(1..=60_000).contains(&self.pace_max_ms) {
-            bail!("--pace-max-ms {}: must be 1–60000 ms", self.pace_max_ms);
-        }
         let rule =
             PaceRule { after_ticks: self.pace_after_ms, max_hold_ns: self.pace_max_ms * 1_000_000 };
         Ok(Some((prefix.clone(), rule)))
@@ -138,11 +156,6 @@ impl Args {
 
     /// The board configuration these flags describe.
     pub fn board_config(&self) -> Result<BoardConfig> {
-        if let Some(s) = self.seconds {
-            if !(s.is_finite() && s >= 0.0) {
-                bail!("--seconds {s}: must be a non-negative number of seconds");
-            }
-        }
         if let Some(path) = &self.scenario {
             let mut scenario = Scenario::load(path)?;
             if let Some(seed) = self.seed {
@@ -155,9 +168,9 @@ impl Args {
                 ..BoardConfig::for_scenario(&scenario)
             });
         }
-        let initial_pose = match &self.toe {
+        let initial_pose = match self.toe {
             None => InitialPose::STANDING,
-            Some(text) => InitialPose::Toe([parse_point(text).context("--toe")?; 4]),
+            Some(toe) => InitialPose::Toe([Vec2::from(toe); 4]),
         };
         Ok(BoardConfig {
             seed: self.seed.unwrap_or(0),
@@ -191,15 +204,32 @@ impl Args {
         })
     }
 
+    /// `e` in the words of the flag that set the value, when a flag did (the board's own check
+    /// is the flags' range check): `--drop-rate = 1.5 is out of range (allowed: 0 to 1)`.
+    pub fn name_flag(&self, e: BoardError) -> anyhow::Error {
+        let BoardError::OutOfRange { key, value, allowed } = &e else { return e.into() };
+        let from_flags = self.scenario.is_none();
+        match key.strip_prefix("truth.") {
+            // Without --truth-delay-ms the delay is robot.toml's (too long for --substeps).
+            Some("delay_ms") if self.truth_delay_ms.is_none() => e.into(),
+            Some("delay_ms") => {
+                anyhow!("--truth-delay-ms = {value} is out of range (allowed: {allowed})")
+            }
+            Some(name) if from_flags => {
+                anyhow!("--truth {name}={value} is out of range (allowed: {allowed})")
+            }
+            Some(_) => e.into(),
+            None => match FLAG_OF_KEY.iter().find(|(k, _)| *k == key.as_str()) {
+                Some((k, flag)) if from_flags || *k == "board_timeout_ms" => {
+                    anyhow!("{flag} = {value} is out of range (allowed: {allowed})")
+                }
+                _ => e.into(),
+            },
+        }
+    }
+
     /// Ticks to run, `None` for until a signal.
     pub fn ticks(&self) -> Option<u64> {
         self.seconds.map(|s| (s * 1000.0).round() as u64)
     }
-}
-
-fn parse_point(text: &str) -> Result<Vec2> {
-    let (x, z) = text.split_once(',').with_context(|| format!("`{text}` is not X,Z"))?;
-    let x: f64 = x.trim().parse().with_context(|| format!("`{x}` is not a number"))?;
-    let z: f64 = z.trim().parse().with_context(|| format!("`{z}` is not a number"))?;
-    Ok(Vec2::new(x, z))
 }

@@ -42,7 +42,7 @@ pub fn run(args: Args) -> Result<()> {
     let robot: RobotConfig = proprio_config::load(&args.robot)?;
     let config = args.board_config()?;
     let pace = args.pace_rule()?;
-    let mut board = Board::new(&robot, &config)?;
+    let mut board = Board::new(&robot, &config).map_err(|e| args.name_flag(e))?;
 
     let stop = Arc::new(AtomicBool::new(false));
     for signal in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
