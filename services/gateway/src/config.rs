@@ -62,6 +62,7 @@ impl Validate for GatewayConfig {
         c.within("serial.baud", self.serial.baud as f64, 9600.0, 100e6);
         c.within("serial.read_timeout_ms", self.serial.read_timeout_ms, 0.1, 100.0);
         c.within("serial.reopen_min_ms", self.serial.reopen_min_ms, 1.0, 10_000.0);
+        c.within("serial.reopen_max_ms", self.serial.reopen_max_ms, 1.0, 600_000.0);
         c.greater_than(
             "serial.reopen_max_ms",
             self.serial.reopen_max_ms + 1e-9,

@@ -29,6 +29,7 @@ mod realtime;
 mod sim;
 mod summary;
 mod supervise;
+mod survey_cmd;
 mod sysid_cmd;
 mod trot;
 
@@ -78,6 +79,9 @@ enum Command {
     Experiment(experiment::ExperimentArgs),
     /// Plot a recording: residuals, PD tracking error, toe force per leg (PNG and SVG).
     Plot(plot_cmd::PlotArgs),
+    /// The experiment survey: many stairs, obstacles and conditions in lockstep, on every core
+    /// or one shard of a cluster; results.jsonl, report.md and figures.
+    Survey(survey_cmd::SurveyArgs),
     /// Identify the leg parameters and the board delay from a free-swing recording (paper II.B).
     Sysid(sysid_cmd::SysidArgs),
 }
@@ -110,6 +114,7 @@ fn main() -> ExitCode {
         Command::Experiment(args) => experiment::run(&args),
         Command::Plot(args) => plot_cmd::run(&args),
         Command::Sysid(args) => sysid_cmd::run(&args),
+        Command::Survey(args) => survey_cmd::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

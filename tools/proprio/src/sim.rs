@@ -272,7 +272,7 @@ pub fn run(args: &SimArgs) -> anyhow::Result<()> {
 }
 
 /// `YYYY-MM-DDTHH-MM-SSZ` (no colons, so that it is a portable directory name).
-fn utc_stamp(t: std::time::SystemTime) -> String {
+pub(crate) fn utc_stamp(t: std::time::SystemTime) -> String {
     let secs = t.duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_secs());
     let (days, rem) = (secs / 86_400, secs % 86_400);
     // Civil date from days since 1970-01-01 (H. Hinnant's algorithm).
