@@ -228,3 +228,70 @@ impl Case {
         s
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proprio_config::Validate;
+    use std::path::Path;
+
+    fn grid() -> Grid {
+        let text = include_str!("../../../config/survey/default.toml");
+        Grid::parse(Path::new("default.toml"), text).expect("the default grid parses")
+    }
+
+    fn robot() -> RobotConfig {
+        let text = include_str!("../../../config/robot.toml");
+        proprio_config::parse(Path::new("robot.toml"), text).expect("robot.toml parses")
+    }
+
+    #[test]
+    fn the_default_grid_gives_every_cell_its_seeds_and_valid_scenarios() {
+        let g = grid();
+        let all = cases(&g, 3);
+        let cells = g.stairs.rise.len() * g.stairs.run.len() * g.stairs.obstacles.len();
+        assert_eq!(all.len(), cells * 3 + g.flat.cases as usize);
+        let robot = robot();
+        let mut ids = std::collections::BTreeSet::new();
+        for (i, c) in all.iter().enumerate() {
+            assert_eq!(c.index, i);
+            assert!(ids.insert(c.id.clone()), "{} twice", c.id);
+            let s = c.scenario(&robot);
+            let mut check = proprio_config::Check::new(Path::new(&c.id));
+            s.validate(&mut check);
+            check.finish().unwrap_or_else(|e| panic!("{}: {e}", c.id));
+            let p = &c.params;
+            if let Some(st) = s.world.stairs {
+                let toes = robot.body.hip_x + s.robot.toe_x;
+                assert!((st.start_x - toes - p.start_distance).abs() < 1e-12);
+                assert!((6..=12).contains(&p.count));
+                for (b, o) in p.bricks.iter().zip(&s.world.obstacles) {
+                    // On its tread, clear of both ends.
+                    let tread_start = st.start_x + f64::from(b.tread - 1) * st.run;
+                    assert!(b.tread >= 1 && b.tread < st.count);
+                    assert!(o.x >= tread_start + BRICK_MARGIN_M - 1e-12);
+                    assert!(o.x + o.length <= tread_start + st.run - BRICK_MARGIN_M + 1e-12);
+                }
+                let mut treads: Vec<u32> = p.bricks.iter().map(|b| b.tread).collect();
+                treads.dedup();
+                assert_eq!(treads.len(), p.bricks.len(), "two bricks on one tread");
+            }
+            for f in [p.truth.i1, p.truth.i2, p.truth.jr, p.truth.kt, p.truth.r] {
+                assert!((f - 1.0).abs() <= g.conditions.truth_mismatch + 1e-12);
+            }
+        }
+    }
+
+    #[test]
+    fn a_case_is_the_same_whatever_else_the_grid_holds() {
+        let g = grid();
+        let mut fewer = g.clone();
+        fewer.stairs.rise.retain(|&r| r == 0.15);
+        let a = cases(&g, 2);
+        let b = cases(&fewer, 2);
+        let find = |v: &[Case], id: &str| v.iter().find(|c| c.id == id).cloned().unwrap();
+        let id = &b[0].id;
+        assert_eq!(find(&a, id).params, find(&b, id).params);
+        assert_eq!(find(&a, id).world_seed(), find(&b, id).world_seed());
+    }
+}
