@@ -257,11 +257,12 @@ fn serve(
                 hellos = 0;
             }
         } else {
-            link.feed(&buf[..n], monotonic_ns(), |link, inbound| {
+            let received = monotonic_ns();
+            link.feed(&buf[..n], received, |link, inbound| {
                 if failure.is_some() {
                     return;
                 }
-                last_frame = monotonic_ns();
+                last_frame = received;
                 match inbound {
                     Inbound::State(state) => {
                         if let Err(e) = ports.states.send(state) {

@@ -57,3 +57,29 @@ pub fn allocations_during<R>(f: impl FnOnce() -> R) -> (R, u64) {
     let r = f();
     (r, allocations() - before)
 }
+
+/// Runs `binary` with each of `values` given to `--flag=value`, and checks every run is refused
+/// cleanly: exit `code` (2 from clap, 1 from a config check), no panic, and stderr holding each
+/// of `must_name` (the flag and its allowed range).
+pub fn assert_flag_refused(
+    binary: &str,
+    dir: &std::path::Path,
+    flag: &str,
+    values: &[&str],
+    code: i32,
+    must_name: &[&str],
+) {
+    for value in values {
+        let out = std::process::Command::new(binary)
+            .current_dir(dir)
+            .arg(format!("{flag}={value}"))
+            .output()
+            .unwrap_or_else(|e| panic!("cannot run {binary}: {e}"));
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(code), "{flag}={value}: {err}");
+        assert!(!err.contains("panicked"), "{flag}={value}: {err}");
+        for text in must_name {
+            assert!(err.contains(text), "{flag}={value}: {text:?} not in: {err}");
+        }
+    }
+}

@@ -125,6 +125,8 @@ impl Totals {
             ran.iter().copied().filter(|r| r.params.kind == CaseKind::Stairs).collect();
         let flat: Vec<&Row> =
             ran.iter().copied().filter(|r| r.params.kind == CaseKind::Flat).collect();
+        // Keyed by the bits of rise and run: for the positive values a grid holds, their order
+        // is the numbers' order, so the map's order is the tables' order.
         let mut cells: BTreeMap<(ObstacleCondition, u64, u64), Cell> = BTreeMap::new();
         let mut falls = BTreeMap::new();
         for r in &stairs {
@@ -149,12 +151,7 @@ impl Totals {
                 *falls.entry(cause.name().to_owned()).or_insert(0) += 1;
             }
         }
-        let mut cells: Vec<Cell> = cells.into_values().collect();
-        cells.sort_by(|a, b| {
-            (a.obstacles, a.rise, a.run)
-                .partial_cmp(&(b.obstacles, b.rise, b.run))
-                .unwrap_or(std::cmp::Ordering::Equal)
-        });
+        let cells: Vec<Cell> = cells.into_values().collect();
         let mut reached_top = BTreeMap::new();
         for cond in [ObstacleCondition::None, ObstacleCondition::Bricks] {
             let of: Vec<&Cell> = cells.iter().filter(|c| c.obstacles == cond).collect();
@@ -186,7 +183,7 @@ impl Totals {
                         .filter(|c| feature(&c.feature))
                         .map(|c| (c.leg, c.feature))
                         .collect();
-                    seen.sort_by_key(|(l, f)| (*l, format!("{f:?}")));
+                    seen.sort();
                     seen.dedup();
                     seen.len() as u32
                 })
@@ -240,30 +237,53 @@ fn distinct(values: impl Iterator<Item = f64>) -> Vec<f64> {
     v
 }
 
+/// The cells of one obstacle condition on their grid: the rises, the runs, and the cell at each.
+struct Layout<'a> {
+    rises: Vec<f64>,
+    runs: Vec<f64>,
+    cells: Vec<&'a Cell>,
+}
+
+impl<'a> Layout<'a> {
+    fn of(t: &'a Totals, cond: ObstacleCondition) -> Option<Self> {
+        let cells: Vec<&Cell> = t.cells.iter().filter(|c| c.obstacles == cond).collect();
+        if cells.is_empty() {
+            return None;
+        }
+        let rises = distinct(cells.iter().map(|c| c.rise));
+        let runs = distinct(cells.iter().map(|c| c.run));
+        Some(Self { rises, runs, cells })
+    }
+
+    fn at(&self, rise: f64, run: f64) -> Option<&'a Cell> {
+        self.cells.iter().copied().find(|c| c.rise == rise && c.run == run)
+    }
+
+    /// `f` of every cell, rises as rows and runs as columns.
+    fn map<T>(&self, f: impl Fn(Option<&Cell>) -> T) -> Vec<Vec<T>> {
+        self.rises.iter().map(|&r| self.runs.iter().map(|&u| f(self.at(r, u))).collect()).collect()
+    }
+}
+
+/// `top/cases` of a cell, "–" without one.
+fn score(c: Option<&Cell>) -> String {
+    c.map_or("–".into(), |c| format!("{}/{}", c.reached_top, c.cases))
+}
+
 /// The success table of one obstacle condition: rise down, run across, `top/cases` in each.
 pub fn success_table(t: &Totals, cond: ObstacleCondition) -> Option<String> {
-    let cells: Vec<&Cell> = t.cells.iter().filter(|c| c.obstacles == cond).collect();
-    if cells.is_empty() {
-        return None;
-    }
-    let rises = distinct(cells.iter().map(|c| c.rise));
-    let runs = distinct(cells.iter().map(|c| c.run));
+    let grid = Layout::of(t, cond)?;
     let mut s = String::from("| rise \\ run |");
-    for run in &runs {
+    for run in &grid.runs {
         let _ = write!(s, " {run:.2} m |");
     }
     s.push_str("\n|---|");
-    s.push_str(&"---|".repeat(runs.len()));
+    s.push_str(&"---|".repeat(grid.runs.len()));
     s.push('\n');
-    for rise in &rises {
+    for (rise, row) in grid.rises.iter().zip(grid.map(score)) {
         let _ = write!(s, "| {rise:.2} m |");
-        for run in &runs {
-            match cells.iter().find(|c| c.rise == *rise && c.run == *run) {
-                Some(c) => {
-                    let _ = write!(s, " {}/{} |", c.reached_top, c.cases);
-                }
-                None => s.push_str(" – |"),
-            }
+        for cell in row {
+            let _ = write!(s, " {cell} |");
         }
         s.push('\n');
     }
@@ -342,41 +362,16 @@ pub fn markdown(t: &Totals, command: &str) -> String {
 /// Writes the figures into `dir`.
 pub fn figures(t: &Totals, rows: &[&Row], dir: &Path) -> Result<(), PlotError> {
     for cond in [ObstacleCondition::None, ObstacleCondition::Bricks] {
-        let cells: Vec<&Cell> = t.cells.iter().filter(|c| c.obstacles == cond).collect();
-        if cells.is_empty() {
-            continue;
-        }
-        let rises = distinct(cells.iter().map(|c| c.rise));
-        let runs = distinct(cells.iter().map(|c| c.run));
-        let at = |rise: f64, run: f64| cells.iter().find(|c| c.rise == rise && c.run == run);
-        let values = rises
-            .iter()
-            .map(|&rise| {
-                runs.iter()
-                    .map(|&run| {
-                        at(rise, run).map(|c| f64::from(c.reached_top) / f64::from(c.cases))
-                    })
-                    .collect()
-            })
-            .collect();
-        let labels = rises
-            .iter()
-            .map(|&rise| {
-                runs.iter()
-                    .map(|&run| {
-                        at(rise, run)
-                            .map_or("–".into(), |c| format!("{}/{}", c.reached_top, c.cases))
-                    })
-                    .collect()
-            })
-            .collect();
+        let Some(grid) = Layout::of(t, cond) else { continue };
+        let values = grid.map(|c| c.map(|c| f64::from(c.reached_top) / f64::from(c.cases)));
+        let labels = grid.map(score);
         HeatMap::new(
             format!("Reached the top (obstacles: {})", cond.name()),
             "run (m)",
             "rise (m)",
         )
-        .columns(runs.iter().map(|r| format!("{r:.2}")).collect())
-        .rows(rises.iter().map(|r| format!("{r:.2}")).collect())
+        .columns(grid.runs.iter().map(|r| format!("{r:.2}")).collect())
+        .rows(grid.rises.iter().map(|r| format!("{r:.2}")).collect())
         .values(values)
         .labels(labels)
         .write(dir, &format!("success-{}", cond.name()))?;

@@ -15,7 +15,7 @@ use serde::{Deserialize, Serialize};
 pub const MATCH_WINDOW_S: f64 = 1.0;
 
 /// What a toe touched, as the score counts it.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Feature {
     /// Step `n`: its riser or its nosing, whichever the toe met first.
