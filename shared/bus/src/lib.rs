@@ -22,6 +22,7 @@
 pub mod bus;
 pub mod clock;
 pub mod error;
+mod finite;
 pub mod names;
 pub mod observer;
 pub mod payload;

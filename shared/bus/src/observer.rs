@@ -10,9 +10,12 @@
 use crate::payload::{NUM_LEGS, NUM_MOTORS};
 use iceoryx2::prelude::ZeroCopySend;
 
-/// The behavior's state machine (paper III), as carried in [`BehaviorStatus::mode`].
+/// The behavior's state machine (paper III), as carried in [`BehaviorStatus::mode`]. Its JSON
+/// form (reports, `summary.json`) is the snake-case name: `"stand"`, `"trot"`,
+/// `"bound_front"`, `"bound_rear"`, `"recover"`, `"tread_trot"`, `"exit"`, `"done"`.
 #[repr(u8)]
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum Mode {
     /// Standing, PD hold.
     Stand = 0,
@@ -50,6 +53,26 @@ impl Mode {
 
     pub const fn code(self) -> u8 {
         self as u8
+    }
+
+    /// The snake-case name, as reports and `summary.json` write it.
+    pub const fn name(self) -> &'static str {
+        match self {
+            Mode::Stand => "stand",
+            Mode::Trot => "trot",
+            Mode::BoundFront => "bound_front",
+            Mode::BoundRear => "bound_rear",
+            Mode::Recover => "recover",
+            Mode::TreadTrot => "tread_trot",
+            Mode::Exit => "exit",
+            Mode::Done => "done",
+        }
+    }
+}
+
+impl std::fmt::Display for Mode {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
     }
 }
 
@@ -161,9 +184,11 @@ impl Default for BehaviorStatus {
     }
 }
 
-/// What a detection is, as carried in [`Detection::kind`].
+/// What a detection is, as carried in [`Detection::kind`]. Its JSON form (reports,
+/// `summary.json`) is the snake-case name: `"none"`, `"stair"`, `"obstacle"`, `"touchdown"`.
 #[repr(u8)]
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum DetectionKind {
     /// No detection yet (the default [`Detection`]).
     None = 0,
@@ -188,6 +213,22 @@ impl DetectionKind {
 
     pub const fn code(self) -> u8 {
         self as u8
+    }
+
+    /// The snake-case name, as reports and `summary.json` write it.
+    pub const fn name(self) -> &'static str {
+        match self {
+            DetectionKind::None => "none",
+            DetectionKind::Stair => "stair",
+            DetectionKind::Obstacle => "obstacle",
+            DetectionKind::Touchdown => "touchdown",
+        }
+    }
+}
+
+impl std::fmt::Display for DetectionKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
     }
 }
 
@@ -284,6 +325,24 @@ mod tests {
         }
         assert_eq!(GaitId::from_code(4), None);
         assert_eq!(DetectionKind::from_code(4), None);
+    }
+
+    #[test]
+    fn json_names_are_the_snake_case_names() {
+        for code in 0..=7 {
+            let m = Mode::from_code(code).unwrap();
+            assert_eq!(serde_json::to_value(m).unwrap(), m.name());
+            assert_eq!(serde_json::from_value::<Mode>(m.name().into()).unwrap(), m);
+            assert_eq!(m.to_string(), m.name());
+        }
+        assert_eq!(Mode::BoundFront.name(), "bound_front");
+        assert_eq!(Mode::TreadTrot.name(), "tread_trot");
+        for code in 0..=3 {
+            let k = DetectionKind::from_code(code).unwrap();
+            assert_eq!(serde_json::to_value(k).unwrap(), k.name());
+            assert_eq!(serde_json::from_value::<DetectionKind>(k.name().into()).unwrap(), k);
+        }
+        assert!(serde_json::from_value::<Mode>("Trot".into()).is_err());
     }
 
     #[test]

@@ -121,18 +121,28 @@ impl Default for Command {
     }
 }
 
-/// Summary of a latency distribution, µs.
+/// Summary of a latency distribution, µs: the one latency type of the link health, the
+/// services' reports, the recordings and `summary.json`. Its JSON form is
+/// `{p50, p99, p999, max, count}` (unknown keys refused); a non-finite quantile, which JSON
+/// cannot carry, is written as `null` and read back as NaN.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, serde::Serialize, serde::Deserialize,
+)]
+#[serde(deny_unknown_fields)]
 #[type_name("proprio::LatencyStats")]
 pub struct LatencyStats {
     /// Median, µs.
+    #[serde(with = "crate::finite")]
     pub p50: f64,
     /// 99th percentile, µs.
+    #[serde(with = "crate::finite")]
     pub p99: f64,
     /// 99.9th percentile, µs.
+    #[serde(with = "crate::finite")]
     pub p999: f64,
     /// Maximum, µs.
+    #[serde(with = "crate::finite")]
     pub max: f64,
     /// Number of samples the statistics are computed from.
     pub count: u64,
@@ -173,4 +183,26 @@ pub struct LinkHealth {
     pub round_trip_us: LatencyStats,
     /// State frame received → next command frame written, µs.
     pub frame_in_to_out_us: LatencyStats,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn latency_stats_json_is_the_five_numbers_with_null_for_non_finite() {
+        let s = LatencyStats { p50: 1.5, p99: 2.0, p999: f64::INFINITY, max: 3.25, count: 7 };
+        let text = serde_json::to_string(&s).unwrap();
+        assert_eq!(text, r#"{"p50":1.5,"p99":2.0,"p999":null,"max":3.25,"count":7}"#);
+        let back: LatencyStats = serde_json::from_str(&text).unwrap();
+        assert!(back.p999.is_nan());
+        assert_eq!((back.p50, back.p99, back.max, back.count), (1.5, 2.0, 3.25, 7));
+        // A renamed or missing key is an error, not a zero.
+        let e = serde_json::from_str::<LatencyStats>(r#"{"p50":1,"p99":2,"p999":3,"max":4}"#);
+        assert!(e.unwrap_err().to_string().contains("missing field `count`"));
+        let e = serde_json::from_str::<LatencyStats>(
+            r#"{"p50":1,"p99":2,"p999":3,"maximum":4,"count":1}"#,
+        );
+        assert!(e.is_err());
+    }
 }

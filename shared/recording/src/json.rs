@@ -3,7 +3,9 @@
 //!
 //! The bus payloads are plain `#[repr(C)]` structs without serde; their JSON mapping lives here,
 //! as serde "remote" definitions that mirror each struct field by field (the compiler checks the
-//! mirror: a field added to a payload and not here fails to build). Field names are the
+//! mirror: a field added to a payload and not here fails to build). The exception is
+//! [`LatencyStats`], which the services' reports and `summary.json` share and which carries its
+//! own serde, with the same rules. Field names are the
 //! structs' own. Non-finite numbers, which JSON cannot carry, are written as `null` and read
 //! back as NaN (so ±∞ come back as NaN too). Truth events are the simulator's own serde form,
 //! wrapped with a flat summary (`kind`, `leg`, `feature`) for viewers and readers.
@@ -165,20 +167,6 @@ pub(crate) struct BehaviorDef {
 }
 
 #[derive(Serialize, Deserialize)]
-#[serde(remote = "LatencyStats", deny_unknown_fields)]
-pub(crate) struct LatencyDef {
-    #[serde(with = "num")]
-    p50: f64,
-    #[serde(with = "num")]
-    p99: f64,
-    #[serde(with = "num")]
-    p999: f64,
-    #[serde(with = "num")]
-    max: f64,
-    count: u64,
-}
-
-#[derive(Serialize, Deserialize)]
 #[serde(remote = "LinkHealth", deny_unknown_fields)]
 pub(crate) struct LinkDef {
     frames_ok: u64,
@@ -193,54 +181,25 @@ pub(crate) struct LinkDef {
     commands_zeroed_by_timeout: u64,
     board_status: u32,
     port_open: u8,
-    #[serde(with = "LatencyDef")]
+    /// `LatencyStats` carries its own serde (null for non-finite, unknown keys refused).
     round_trip_us: LatencyStats,
-    #[serde(with = "LatencyDef")]
     frame_in_to_out_us: LatencyStats,
 }
 
-/// A truth event as read back from a recording.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct TruthRecord {
-    /// Simulated time of the event, s.
-    pub t_s: f64,
-    /// What happened: `ToeFirstContact`, `BodyContact`, `StairsClimbed` or `Fell`.
-    pub kind: String,
-    /// The leg, for toe events.
-    pub leg: Option<u8>,
-    /// What was touched (`Riser(2)`, `Tread(1)`, `Obstacle(0)`, ...), for contacts; the
-    /// reason, for a fall; the tread, for stairs climbed.
-    pub feature: Option<String>,
-    /// The simulator's own serde form of the event (`proprio_sim::Event`), as JSON text.
-    pub event: String,
-}
-
-impl TruthRecord {
-    /// The record of a simulator truth event.
-    pub fn from_event(e: &TruthEvent) -> Self {
-        let (kind, feature) = match e.event {
-            Event::ToeFirstContact { kind, .. } => ("ToeFirstContact", format!("{kind:?}")),
-            Event::BodyContact { kind } => ("BodyContact", format!("{kind:?}")),
-            Event::StairsClimbed { tread } => ("StairsClimbed", format!("tread {tread}")),
-            Event::Fell { reason } => ("Fell", format!("{reason:?}")),
-        };
-        Self {
-            t_s: e.time_s,
-            kind: kind.to_string(),
-            leg: e.leg().and_then(|l| u8::try_from(l).ok()),
-            feature: Some(feature),
-            // Serialising a plain enum of numbers and unit variants into a string cannot
-            // fail; should a future variant carry something serde_json refuses, keep the
-            // record and say so instead of losing it.
-            // Through a `Value`, whose keys are sorted: the same text as read back from a file.
-            event: serde_json::to_value(e.event)
-                .and_then(|v| serde_json::to_string(&v))
-                .unwrap_or_else(|err| format!("\"unserialisable: {err}\"")),
-        }
+/// The flat summary of a truth event written beside it for viewers: what happened
+/// (`ToeFirstContact`, `BodyContact`, `StairsClimbed` or `Fell`) and what was touched
+/// (`Riser(2)`, `Tread(1)`, `Obstacle(0)`, …), the reason of a fall, or the tread climbed to.
+/// Readers take the event itself.
+fn truth_summary(e: &TruthEvent) -> (&'static str, String) {
+    match e.event {
+        Event::ToeFirstContact { kind, .. } => ("ToeFirstContact", format!("{kind:?}")),
+        Event::BodyContact { kind } => ("BodyContact", format!("{kind:?}")),
+        Event::StairsClimbed { tread } => ("StairsClimbed", format!("tread {tread}")),
+        Event::Fell { reason } => ("Fell", format!("{reason:?}")),
     }
 }
 
-/// The JSON document of `/truth` messages.
+/// The JSON document of `/truth` messages: the event with its flat summary.
 #[derive(Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct TruthJson {
@@ -249,27 +208,28 @@ struct TruthJson {
     kind: String,
     leg: Option<u8>,
     feature: Option<String>,
-    event: Value,
+    /// The simulator's own serde form of the event.
+    event: Event,
 }
 
 pub(crate) fn write_truth(buf: &mut Vec<u8>, e: &TruthEvent) -> serde_json::Result<()> {
-    let r = TruthRecord::from_event(e);
-    let event = serde_json::to_value(e.event)?;
+    let (kind, feature) = truth_summary(e);
     serde_json::to_writer(
         buf,
-        &TruthJson { time_s: r.t_s, kind: r.kind, leg: r.leg, feature: r.feature, event },
+        &TruthJson {
+            time_s: e.time_s,
+            kind: kind.to_owned(),
+            leg: e.leg().and_then(|l| u8::try_from(l).ok()),
+            feature: Some(feature),
+            event: e.event,
+        },
     )
 }
 
-pub(crate) fn read_truth(data: &[u8]) -> serde_json::Result<TruthRecord> {
+/// A `/truth` message back as the simulator's event (its flat summary is not read).
+pub(crate) fn read_truth(data: &[u8]) -> serde_json::Result<TruthEvent> {
     let j: TruthJson = serde_json::from_slice(data)?;
-    Ok(TruthRecord {
-        t_s: j.time_s,
-        kind: j.kind,
-        leg: j.leg,
-        feature: j.feature,
-        event: serde_json::to_string(&j.event)?,
-    })
+    Ok(TruthEvent { time_s: j.time_s, event: j.event })
 }
 
 /// Serialises `value` with a remote definition's `serialize` into `buf` (cleared first).
@@ -535,6 +495,17 @@ mod tests {
         };
         write_truth(&mut buf, &e).unwrap();
         mismatches(&schema("/truth").unwrap(), &doc(&buf), "truth", &mut bad);
+        // The flat summary for viewers, beside the event that readers take back.
+        let d = doc(&buf);
+        assert_eq!(
+            (&d["kind"], &d["leg"], &d["feature"]),
+            (&"ToeFirstContact".into(), &2.into(), &"Riser(1)".into())
+        );
+        assert_eq!(
+            d["event"],
+            serde_json::json!({"ToeFirstContact": {"leg": 2, "kind": {"Riser": 1}}})
+        );
+        assert_eq!(read_truth(&buf).unwrap(), e);
         assert!(bad.is_empty(), "{bad:#?}");
         // The check itself catches a difference.
         let mut more = doc(&buf);

@@ -57,7 +57,6 @@ mod json;
 mod reader;
 mod recorder;
 
-pub use json::TruthRecord;
 pub use reader::Recording;
 pub use recorder::{
     Overflow, Record, Recorder, RecorderConfig, RecorderHandle, RecorderStats, TopicCounts,

@@ -3,10 +3,11 @@
 use crate::json::{
     self, read_with, BehaviorDef, CommandDef, DetectionDef, LinkDef, ResidualsDef, StateDef,
 };
-use crate::{Channel, RecordingError, TopicCounts, TruthRecord, RECORDER_METADATA};
+use crate::{Channel, RecordingError, TopicCounts, RECORDER_METADATA};
 use mcap::records::Record as McapRecord;
 use mcap::sans_io::{LinearReadEvent, LinearReader, LinearReaderOptions};
 use proprio_bus::{BehaviorStatus, Command, Detection, LinkHealth, Residuals, State};
+use proprio_sim::TruthEvent;
 use std::collections::{BTreeMap, HashMap};
 use std::path::{Path, PathBuf};
 
@@ -66,7 +67,8 @@ pub struct Recording {
     pub behavior: Vec<(u64, BehaviorStatus)>,
     pub link: Vec<(u64, LinkHealth)>,
     pub detections: Vec<(u64, Detection)>,
-    pub truth: Vec<(u64, TruthRecord)>,
+    /// The simulator's truth events (their log time is the event's).
+    pub truth: Vec<(u64, TruthEvent)>,
     /// What the recorder said it wrote, per channel.
     written: TopicCounts,
     /// What the recorder said it dropped, per channel.

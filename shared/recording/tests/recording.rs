@@ -5,8 +5,8 @@ mod common;
 use common::*;
 use proprio_recording::{
     Channel, Overflow, Record, Recorder, RecorderConfig, Recording, RecordingError, TopicCounts,
-    TruthRecord,
 };
+use proprio_sim::{ContactKind, Event};
 use std::time::Duration;
 
 /// Every channel, `n` messages each, interleaved as a run would push them.
@@ -62,14 +62,16 @@ fn round_trip_every_topic() {
     let tenth = || (0..n).step_by(10);
     assert_eq!(r.link, tenth().map(|i| (t(i), link(i))).collect::<Vec<_>>());
     assert_eq!(r.detections, tenth().map(|i| (t(i), detection(i))).collect::<Vec<_>>());
-    let truth_back: Vec<(u64, TruthRecord)> =
-        tenth().map(|i| (t(i), TruthRecord::from_event(&truth(i)))).collect();
-    assert_eq!(r.truth, truth_back);
-    // The flat summary of the truth events says what happened.
-    let kinds: Vec<&str> = r.truth.iter().take(4).map(|(_, e)| e.kind.as_str()).collect();
-    assert_eq!(kinds, ["ToeFirstContact", "StairsClimbed", "ToeFirstContact", "StairsClimbed"]);
-    assert_eq!(r.truth[0].1.leg, Some(0));
-    assert_eq!(r.truth[0].1.feature.as_deref(), Some("Riser(1)"));
+    assert_eq!(r.truth, tenth().map(|i| (t(i), truth(i))).collect::<Vec<_>>());
+    // The truth events come back typed.
+    let toe = |e: &Event| matches!(e, Event::ToeFirstContact { .. });
+    let kinds: Vec<bool> = r.truth.iter().take(4).map(|(_, e)| toe(&e.event)).collect();
+    assert_eq!(kinds, [true, false, true, false]);
+    assert_eq!(r.truth[0].1.leg(), Some(0));
+    assert!(matches!(
+        r.truth[0].1.event,
+        Event::ToeFirstContact { kind: ContactKind::Riser(1), .. }
+    ));
     assert_eq!(r.recorder_metadata()["complete"], "true");
     assert_eq!(r.recorder_metadata()["overflow"], "block");
 }

@@ -37,6 +37,6 @@ pub use scenario::{
     LinkSpec, ObstacleSpec, PowerSpec, RunSpec, Scenario, SensorSpec, Side, StairsSpec, StartSpec,
     TaskKind, TaskSpec, TruthSpec, WorldSpec,
 };
-pub use terrain::{ContactKind, Terrain};
+pub use terrain::{ContactKind, ParseContactError, Terrain};
 pub use truth::{Event, Fall, FallReason, TickEvents, TruthEvent};
 pub use world::{SimError, TickOutput, ToeContact, World, TICK_S};

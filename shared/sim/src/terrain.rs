@@ -27,8 +27,14 @@ const X_FAR: f64 = 1.0e3;
 /// through a whole step.
 const FACE_REACH: f64 = 0.03;
 
-/// What a toe or the body touches (truth, not sensed).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, serde::Serialize)]
+/// What a toe or the body touches (truth, not sensed). Its serde form is the variant's name
+/// (`"Floor"`, `{"Riser": 3}`, …: the truth log, the board's report); its text
+/// ([`Display`](std::fmt::Display), parsed back by [`FromStr`](std::str::FromStr)) is in words
+/// (`floor`, `riser 3`, `edge 3`, `tread 3`, `landing`, `obstacle 0`, `none`), as
+/// `summary.json` writes it.
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Hash, Default, serde::Serialize, serde::Deserialize,
+)]
 pub enum ContactKind {
     /// Nothing.
     #[default]
@@ -51,6 +57,57 @@ impl ContactKind {
     /// Whether anything is touched.
     pub fn is_contact(self) -> bool {
         self != ContactKind::None
+    }
+
+    /// The feature's word (`riser` for `Riser(3)`) and number, if it has one.
+    fn parts(self) -> (&'static str, Option<u32>) {
+        match self {
+            ContactKind::None => ("none", None),
+            ContactKind::Floor => ("floor", None),
+            ContactKind::Riser(n) => ("riser", Some(n)),
+            ContactKind::Edge(n) => ("edge", Some(n)),
+            ContactKind::Tread(n) => ("tread", Some(n)),
+            ContactKind::Landing => ("landing", None),
+            ContactKind::Obstacle(k) => ("obstacle", Some(k)),
+        }
+    }
+}
+
+impl std::fmt::Display for ContactKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self.parts() {
+            (word, Some(n)) => write!(f, "{word} {n}"),
+            (word, None) => f.write_str(word),
+        }
+    }
+}
+
+/// A text that is not a [`ContactKind`] in words.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error(
+    "`{0}` is not a contact (allowed: none, floor, landing, riser N, edge N, tread N, obstacle K)"
+)]
+pub struct ParseContactError(pub String);
+
+impl std::str::FromStr for ContactKind {
+    type Err = ParseContactError;
+
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        let bad = || ParseContactError(s.to_owned());
+        let (word, n) = match s.split_once(' ') {
+            Some((word, n)) => (word, Some(n.parse::<u32>().map_err(|_| bad())?)),
+            None => (s, None),
+        };
+        Ok(match (word, n) {
+            ("none", None) => ContactKind::None,
+            ("floor", None) => ContactKind::Floor,
+            ("landing", None) => ContactKind::Landing,
+            ("riser", Some(n)) => ContactKind::Riser(n),
+            ("edge", Some(n)) => ContactKind::Edge(n),
+            ("tread", Some(n)) => ContactKind::Tread(n),
+            ("obstacle", Some(k)) => ContactKind::Obstacle(k),
+            _ => return Err(bad()),
+        })
     }
 }
 

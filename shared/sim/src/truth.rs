@@ -19,20 +19,53 @@
 
 use crate::terrain::ContactKind;
 
+/// `f64` whose JSON form writes a non-finite value as `null` and reads `null` back as NaN (a
+/// fall is also a NaN pitch).
+mod finite {
+    use serde::{Deserialize, Deserializer, Serializer};
+
+    pub fn serialize<S: Serializer>(v: &f64, s: S) -> Result<S::Ok, S::Error> {
+        if v.is_finite() {
+            s.serialize_f64(*v)
+        } else {
+            s.serialize_none()
+        }
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+        Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
+    }
+}
+
 /// Pitch beyond which the robot has fallen, rad (60°).
 pub const FALL_PITCH: f64 = std::f64::consts::FRAC_PI_3;
 
-/// Why the robot fell.
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+/// Why the robot fell. Its text ([`Display`](std::fmt::Display)) is `pitch 1.07 rad` or
+/// `body touched the riser 3`.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub enum FallReason {
-    /// The pitch went beyond ±60°; the pitch then, rad.
-    Pitch { pitch: f64 },
+    /// The pitch went beyond ±60°; the pitch then, rad (NaN when the body's state was lost;
+    /// JSON `null`).
+    Pitch {
+        #[serde(with = "finite")]
+        pitch: f64,
+    },
     /// The body touched the terrain, at this feature.
     BodyContact { kind: ContactKind },
 }
 
-/// One truth event.
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+impl std::fmt::Display for FallReason {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            FallReason::Pitch { pitch } => write!(f, "pitch {pitch:.2} rad"),
+            FallReason::BodyContact { kind } => write!(f, "body touched the {kind}"),
+        }
+    }
+}
+
+/// One truth event. Its serde form (the truth log, the board's report, recordings) is the
+/// externally tagged enum: `{"ToeFirstContact": {"leg": 1, "kind": {"Riser": 1}}}`.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub enum Event {
     /// Toe `leg`'s first contact with a stair (`kind` is the riser, nosing, tread or landing it
     /// touched) or with an obstacle.
@@ -46,9 +79,10 @@ pub enum Event {
 }
 
 /// An event with its simulated time.
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct TruthEvent {
     /// Simulated time of the substep it happened in, s.
+    #[serde(with = "finite")]
     pub time_s: f64,
     pub event: Event,
 }
@@ -63,11 +97,19 @@ impl TruthEvent {
     }
 }
 
-/// The fall, when and why.
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+/// The fall, when and why. Its text ([`Display`](std::fmt::Display)) is
+/// `pitch 1.07 rad at 12.345 s`, as `summary.json` writes it.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Fall {
+    #[serde(with = "finite")]
     pub time_s: f64,
     pub reason: FallReason,
+}
+
+impl std::fmt::Display for Fall {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{} at {:.3} s", self.reason, self.time_s)
+    }
 }
 
 /// Capacity of one tick's event list. A tick sees a handful of events at most (a toe meets at
@@ -294,6 +336,65 @@ mod tests {
         assert_eq!(t.stairs_climbed(), 2);
         assert_eq!(t.tread_of(ContactKind::Landing), Some(3));
         assert_eq!(t.tread_of(ContactKind::Riser(2)), None);
+    }
+
+    #[test]
+    fn truth_reads_back_from_its_serde_form_and_reads_in_words() {
+        let events = [
+            TruthEvent {
+                time_s: 1.0,
+                event: Event::ToeFirstContact { leg: 1, kind: ContactKind::Riser(1) },
+            },
+            TruthEvent { time_s: 2.0, event: Event::StairsClimbed { tread: 3 } },
+            TruthEvent { time_s: 3.0, event: Event::BodyContact { kind: ContactKind::Edge(2) } },
+            TruthEvent {
+                time_s: 4.0,
+                event: Event::Fell { reason: FallReason::Pitch { pitch: 1.2 } },
+            },
+            TruthEvent {
+                time_s: 5.0,
+                event: Event::ToeFirstContact { leg: 0, kind: ContactKind::Landing },
+            },
+        ];
+        for e in events {
+            let line = serde_json::to_string(&e).unwrap();
+            assert_eq!(serde_json::from_str::<TruthEvent>(&line).unwrap(), e, "{line}");
+        }
+        // A fall on a lost state (NaN pitch) is written and read back too.
+        let lost = TruthEvent {
+            time_s: 6.0,
+            event: Event::Fell { reason: FallReason::Pitch { pitch: f64::NAN } },
+        };
+        let line = serde_json::to_string(&lost).unwrap();
+        assert_eq!(line, r#"{"time_s":6.0,"event":{"Fell":{"reason":{"Pitch":{"pitch":null}}}}}"#);
+        let back: TruthEvent = serde_json::from_str(&line).unwrap();
+        assert!(
+            matches!(back.event, Event::Fell { reason: FallReason::Pitch { pitch } } if pitch.is_nan())
+        );
+        assert_eq!(
+            serde_json::to_string(&events[0]).unwrap(),
+            r#"{"time_s":1.0,"event":{"ToeFirstContact":{"leg":1,"kind":{"Riser":1}}}}"#
+        );
+        for (kind, words) in [
+            (ContactKind::Riser(1), "riser 1"),
+            (ContactKind::Edge(2), "edge 2"),
+            (ContactKind::Tread(3), "tread 3"),
+            (ContactKind::Obstacle(0), "obstacle 0"),
+            (ContactKind::Landing, "landing"),
+            (ContactKind::Floor, "floor"),
+            (ContactKind::None, "none"),
+        ] {
+            assert_eq!(kind.to_string(), words);
+            assert_eq!(words.parse::<ContactKind>(), Ok(kind));
+        }
+        for bad in ["Riser 1", "riser", "floor 2", "riser x", ""] {
+            assert!(bad.parse::<ContactKind>().is_err(), "{bad}");
+        }
+        let f = Fall { time_s: 4.25, reason: FallReason::Pitch { pitch: 1.1 } };
+        assert_eq!(f.to_string(), "pitch 1.10 rad at 4.250 s");
+        let f =
+            Fall { time_s: 1.0, reason: FallReason::BodyContact { kind: ContactKind::Edge(2) } };
+        assert_eq!(f.to_string(), "body touched the edge 2 at 1.000 s");
     }
 
     #[test]

@@ -170,9 +170,10 @@ fn markers(rec: &Recording, detections: &[Detection], leg: usize) -> Vec<Marker>
         out.push(Marker::new(d.t_s, label).color(color));
     }
     for (_, e) in &rec.truth {
-        if e.kind == "ToeFirstContact" && e.leg.map(usize::from) == Some(leg) {
-            let what = e.feature.as_deref().unwrap_or("contact");
-            out.push(Marker::new(e.t_s, format!("truth {what}")).color(Color::GREY));
+        if let proprio_sim::Event::ToeFirstContact { leg: l, kind } = e.event {
+            if usize::from(l) == leg {
+                out.push(Marker::new(e.time_s, format!("truth {kind:?}")).color(Color::GREY));
+            }
         }
     }
     out
