@@ -21,6 +21,7 @@
 //! fixed bins and the mode changes kept for the report live in a list reserved at start
 //! ([`REPORT_MODE_CHANGES`]; later ones are traced and counted only).
 
+use crate::report::{BehaviorReport, ModeChangeRecord};
 use crate::{Behavior, ModeChange, Task};
 use anyhow::Context;
 use proprio_bus::{
@@ -31,7 +32,6 @@ use proprio_config::RobotConfig;
 use proprio_gait::{GaitConfig, Leg};
 use proprio_gateway::latency::Histogram;
 use proprio_sim::{Scenario, TaskKind};
-use serde_json::json;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
@@ -77,18 +77,9 @@ pub fn task_of(scenario: &Scenario) -> Task {
     }
 }
 
-/// The snake-case name of a mode, as reports and `summary.json` write it.
+/// The snake-case name of a mode, as reports and `summary.json` write it ([`Mode::name`]).
 pub fn mode_name(mode: Mode) -> &'static str {
-    match mode {
-        Mode::Stand => "stand",
-        Mode::Trot => "trot",
-        Mode::BoundFront => "bound_front",
-        Mode::BoundRear => "bound_rear",
-        Mode::Recover => "recover",
-        Mode::TreadTrot => "tread_trot",
-        Mode::Exit => "exit",
-        Mode::Done => "done",
-    }
+    mode.name()
 }
 
 /// The short name of a leg (`FL`, `FR`, `RL`, `RR`).
@@ -99,18 +90,6 @@ pub fn leg_name(leg: Leg) -> &'static str {
         Leg::RearLeft => "RL",
         Leg::RearRight => "RR",
     }
-}
-
-/// One mode change as a JSON object: `{t, from, to, reason, leg}` (`leg` the bus index or
-/// `null`).
-pub fn mode_change_json(c: &ModeChange) -> serde_json::Value {
-    json!({
-        "t": c.t_s,
-        "from": mode_name(c.from),
-        "to": mode_name(c.to),
-        "reason": c.reason,
-        "leg": c.leg.map(|l| l as u8),
-    })
 }
 
 /// Traces a mode change at info level.
@@ -196,16 +175,14 @@ pub fn run(args: &BehaviorArgs) -> anyhow::Result<()> {
         "behavior stopped"
     );
     if let Some(path) = &args.report {
-        let s = lp.compute.stats();
-        let changes: Vec<_> = lp.changes.iter().map(mode_change_json).collect();
-        let report = json!({
-            "cycles": lp.cycles,
-            "mode": mode_name(mode),
-            "bounds_done": lp.behavior.bounds_done(),
-            "mode_changes_total": lp.changes_total,
-            "mode_changes": changes,
-            "compute_us": {"p50": s.p50, "p99": s.p99, "p999": s.p999, "max": s.max, "count": s.count},
-        });
+        let report = BehaviorReport {
+            cycles: lp.cycles,
+            mode,
+            bounds_done: lp.behavior.bounds_done(),
+            mode_changes_total: lp.changes_total,
+            mode_changes: lp.changes.iter().map(ModeChangeRecord::from).collect(),
+            compute_us: lp.compute.stats(),
+        };
         std::fs::write(path, serde_json::to_string_pretty(&report)?)
             .with_context(|| format!("cannot write the report {}", path.display()))?;
     }
@@ -272,20 +249,9 @@ mod tests {
     }
 
     #[test]
-    fn mode_changes_serialise_with_names() {
-        let c = ModeChange {
-            t_s: 1.5,
-            from: Mode::Trot,
-            to: Mode::BoundFront,
-            reason: "stair detected",
-            leg: Some(Leg::FrontRight),
-        };
-        let v = mode_change_json(&c);
-        assert_eq!(v["from"], "trot");
-        assert_eq!(v["to"], "bound_front");
-        assert_eq!(v["leg"], 1);
-        assert_eq!(v["reason"], "stair detected");
+    fn names_of_modes_and_legs() {
         assert_eq!(mode_name(Mode::Done), "done");
+        assert_eq!(mode_name(Mode::BoundFront), "bound_front");
         assert_eq!(leg_name(Leg::RearLeft), "RL");
     }
 }

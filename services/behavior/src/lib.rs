@@ -27,6 +27,9 @@
 //! Open-loop PWM is scaled by `climb.nominal_supply_v` over the measured supply, so that a
 //! sagging battery pushes as hard (the paper's bounds shrank as its battery ran down).
 //!
+//! The shell ([`app`]) writes the exit report ([`report`], [`BehaviorReport`]) that the
+//! supervisor reads back.
+//!
 //! [`Task::FreeSwingRamp`] stands, then traces the ground trot's triangle (in the leg frame)
 //! with the speed ramping (paper II.B's identification data, `proprio_gait::SpeedRamp`).
 
@@ -35,5 +38,7 @@ pub mod bound;
 pub mod footing;
 pub mod legs;
 mod machine;
+pub mod report;
 
-pub use machine::{Behavior, BehaviorError, ModeChange, Output, Task};
+pub use machine::{Behavior, BehaviorError, ChangeReason, ModeChange, Output, Task};
+pub use report::{BehaviorReport, ModeChangeRecord};

@@ -22,6 +22,77 @@ pub enum Task {
     FreeSwingRamp { from_strides_per_s: f64, to_strides_per_s: f64, ramp_s: f64 },
 }
 
+/// Why the mode changed: the machine's fixed set of reasons. Its text
+/// ([`Display`](std::fmt::Display)) and its JSON form (reports, `summary.json`) are the same
+/// words, e.g. `"stair contact"`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+pub enum ChangeReason {
+    /// Standing time over: trot.
+    #[serde(rename = "stood")]
+    Stood,
+    /// A stair detection (in the tread trot, confirmed): the pair bounds.
+    #[serde(rename = "stair contact")]
+    StairContact,
+    /// An obstacle detection in a bound's swing: that leg steps over it.
+    #[serde(rename = "obstacle")]
+    Obstacle,
+    /// The front bound is over.
+    #[serde(rename = "front pair up")]
+    FrontPairUp,
+    /// The rear bound is over.
+    #[serde(rename = "rear pair up")]
+    RearPairUp,
+    /// The pitch stayed level through a bound cycle: the stairs are behind.
+    #[serde(rename = "pitch level after a bound cycle")]
+    PitchLevelAfterBound,
+    /// The tread trot met no riser for its longest time and the body is level: the top.
+    #[serde(rename = "no riser ahead and the pitch level")]
+    NoRiserAhead,
+    /// The tread trot's longest time passed without a confirmed riser, the body not level:
+    /// the front pair bounds anyway.
+    #[serde(rename = "tread trot time")]
+    TreadTrotTime,
+    /// The exit distance is trotted: done.
+    #[serde(rename = "exit distance trotted")]
+    ExitDistanceTrotted,
+}
+
+impl ChangeReason {
+    /// Every reason.
+    pub const ALL: [ChangeReason; 9] = [
+        ChangeReason::Stood,
+        ChangeReason::StairContact,
+        ChangeReason::Obstacle,
+        ChangeReason::FrontPairUp,
+        ChangeReason::RearPairUp,
+        ChangeReason::PitchLevelAfterBound,
+        ChangeReason::NoRiserAhead,
+        ChangeReason::TreadTrotTime,
+        ChangeReason::ExitDistanceTrotted,
+    ];
+
+    /// The reason in words, as traced and written.
+    pub const fn text(self) -> &'static str {
+        match self {
+            ChangeReason::Stood => "stood",
+            ChangeReason::StairContact => "stair contact",
+            ChangeReason::Obstacle => "obstacle",
+            ChangeReason::FrontPairUp => "front pair up",
+            ChangeReason::RearPairUp => "rear pair up",
+            ChangeReason::PitchLevelAfterBound => "pitch level after a bound cycle",
+            ChangeReason::NoRiserAhead => "no riser ahead and the pitch level",
+            ChangeReason::TreadTrotTime => "tread trot time",
+            ChangeReason::ExitDistanceTrotted => "exit distance trotted",
+        }
+    }
+}
+
+impl std::fmt::Display for ChangeReason {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.pad(self.text())
+    }
+}
+
 /// A mode change and why (traced at info level by the shell).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ModeChange {
@@ -29,7 +100,7 @@ pub struct ModeChange {
     pub t_s: f64,
     pub from: Mode,
     pub to: Mode,
-    pub reason: &'static str,
+    pub reason: ChangeReason,
     /// The leg whose detection caused it, if one did.
     pub leg: Option<Leg>,
 }
@@ -152,7 +223,7 @@ impl Behavior {
         self.bounds_done
     }
 
-    fn change(&mut self, t: f64, to: Mode, reason: &'static str, leg: Option<Leg>) {
+    fn change(&mut self, t: f64, to: Mode, reason: ChangeReason, leg: Option<Leg>) {
         self.pending = Some(ModeChange { t_s: t, from: self.mode, to, reason, leg });
         self.mode = to;
         self.mode_start = t;
@@ -252,13 +323,13 @@ impl Behavior {
         });
         match self.mode {
             Mode::Stand if gait_t >= c.stand_ms * 1e-3 => {
-                self.change(t, Mode::Trot, "stood", None);
+                self.change(t, Mode::Trot, ChangeReason::Stood, None);
             }
             Mode::Trot if self.ramp.is_some() => {}
             Mode::Trot => {
                 if let Some((DetectionKind::Stair, leg)) = det {
                     if leg.index() < 2 {
-                        self.start_bound(t, Pair::Front, "stair contact", Some(leg));
+                        self.start_bound(t, Pair::Front, ChangeReason::StairContact, Some(leg));
                     }
                 }
             }
@@ -270,7 +341,7 @@ impl Behavior {
                         self.bound = Some(bound);
                         // The bound's clock goes on: the mode changes, not the gait time.
                         let start = self.mode_start;
-                        self.change(t, Mode::Recover, "obstacle", Some(leg));
+                        self.change(t, Mode::Recover, ChangeReason::Obstacle, Some(leg));
                         self.mode_start = start;
                         return;
                     }
@@ -279,15 +350,20 @@ impl Behavior {
                     match bound.pair {
                         Pair::Front => {
                             self.end_bound();
-                            self.change(t, Mode::TreadTrot, "front pair up", None);
+                            self.change(t, Mode::TreadTrot, ChangeReason::FrontPairUp, None);
                         }
                         Pair::Rear => {
                             self.bounds_done += 1;
                             self.end_bound();
                             if pitch.abs() < c.level_pitch_deg.to_radians() {
-                                self.change(t, Mode::Exit, "pitch level after a bound cycle", None);
+                                self.change(
+                                    t,
+                                    Mode::Exit,
+                                    ChangeReason::PitchLevelAfterBound,
+                                    None,
+                                );
                             } else {
-                                self.change(t, Mode::TreadTrot, "rear pair up", None);
+                                self.change(t, Mode::TreadTrot, ChangeReason::RearPairUp, None);
                             }
                         }
                     }
@@ -318,7 +394,7 @@ impl Behavior {
                         let n = if t - last <= window { n + 1 } else { 1 };
                         self.confirmations[p] = (n, t);
                         if n >= c.tread_confirmations {
-                            self.start_bound(t, pair, "stair contact", Some(leg));
+                            self.start_bound(t, pair, ChangeReason::StairContact, Some(leg));
                         }
                     }
                     // No riser met for the whole tread trot and the body level: the top
@@ -327,16 +403,16 @@ impl Behavior {
                     _ if gait_t >= c.tread_trot_max_ms * 1e-3
                         && pitch.abs() < c.level_pitch_deg.to_radians() =>
                     {
-                        self.change(t, Mode::Exit, "no riser ahead and the pitch level", None);
+                        self.change(t, Mode::Exit, ChangeReason::NoRiserAhead, None);
                     }
                     _ if gait_t >= c.tread_trot_max_ms * 1e-3 => {
-                        self.start_bound(t, Pair::Front, "tread trot time", None);
+                        self.start_bound(t, Pair::Front, ChangeReason::TreadTrotTime, None);
                     }
                     _ => {}
                 }
             }
             Mode::Exit if gait_t >= c.exit_cycles * self.ground.period_s() => {
-                self.change(t, Mode::Done, "exit distance trotted", None);
+                self.change(t, Mode::Done, ChangeReason::ExitDistanceTrotted, None);
             }
             _ => {}
         }
@@ -397,7 +473,7 @@ impl Behavior {
         }
     }
 
-    fn start_bound(&mut self, t: f64, pair: Pair, reason: &'static str, leg: Option<Leg>) {
+    fn start_bound(&mut self, t: f64, pair: Pair, reason: ChangeReason, leg: Option<Leg>) {
         let (config, mode) = match pair {
             Pair::Front => (self.climb.bound_front, Mode::BoundFront),
             Pair::Rear => (self.climb.bound_rear, Mode::BoundRear),

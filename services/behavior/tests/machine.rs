@@ -2,7 +2,7 @@
 //! supply scaling.
 
 use proprio_behavior::legs::{leg_pwm, LegTarget, Supply};
-use proprio_behavior::{Behavior, Task};
+use proprio_behavior::{Behavior, ChangeReason, Task};
 use proprio_bus::{Detection, DetectionKind, GaitId, Mode, Residuals, State};
 use proprio_config::RobotConfig;
 use proprio_gait::{GaitConfig, Leg};
@@ -81,7 +81,7 @@ fn stands_then_trots_and_a_front_stair_contact_starts_the_front_bound() {
     let change = out.change.expect("the stair starts the bound");
     assert_eq!(
         (change.to, change.leg, change.reason),
-        (Mode::BoundFront, Some(Leg::FrontRight), "stair contact")
+        (Mode::BoundFront, Some(Leg::FrontRight), ChangeReason::StairContact)
     );
     assert_eq!(out.status.gait(), Some(GaitId::Bound));
     // The same count again is not a new detection.

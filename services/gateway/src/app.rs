@@ -14,6 +14,7 @@
 
 use crate::config::GatewayConfig;
 use crate::link::{Inbound, Limits, Link, Reply};
+use crate::report::GatewayReport;
 use anyhow::{anyhow, Context};
 use proprio_bus::{
     monotonic_ns, Bus, Command, LinkHealth, Publisher, State, Subscriber, Topic, Wake,
@@ -157,8 +158,8 @@ pub fn run(args: &GatewayArgs) -> anyhow::Result<()> {
         "gateway stopped"
     );
     if let Some(path) = &args.report {
-        let json = report_json(&health, before_hello, unexpected, link.bytes_discarded());
-        std::fs::write(path, serde_json::to_string_pretty(&json)?)
+        let report = GatewayReport::new(&health, before_hello, unexpected, link.bytes_discarded());
+        std::fs::write(path, serde_json::to_string_pretty(&report)?)
             .with_context(|| format!("cannot write the report {}", path.display()))?;
     }
     result
@@ -313,32 +314,4 @@ fn serve(
             next_health = now + health_every;
         }
     }
-}
-
-/// The exit report: the final link health plus what the handshake and decoder dropped.
-pub fn report_json(
-    h: &LinkHealth,
-    before_hello: u64,
-    unexpected: u64,
-    bytes_discarded: u64,
-) -> serde_json::Value {
-    let lat = |s: &proprio_bus::LatencyStats| serde_json::json!({"p50": s.p50, "p99": s.p99, "p999": s.p999, "max": s.max, "count": s.count});
-    serde_json::json!({
-        "frames_ok": h.frames_ok,
-        "crc_errors": h.crc_errors,
-        "malformed": h.malformed,
-        "oversize": h.oversize,
-        "unknown_kind": h.unknown_kind,
-        "resyncs": h.resyncs,
-        "bytes_discarded": bytes_discarded,
-        "seq_gaps": h.seq_gaps,
-        "duplicates": h.duplicates,
-        "before_hello": before_hello,
-        "unexpected": unexpected,
-        "commands_sent": h.commands_sent,
-        "commands_zeroed_by_timeout": h.commands_zeroed_by_timeout,
-        "board_status": h.board_status,
-        "round_trip_us": lat(&h.round_trip_us),
-        "frame_in_to_out_us": lat(&h.frame_in_to_out_us),
-    })
 }

@@ -6,6 +6,7 @@
 //!   I/O, no clock (times are passed in), no allocation after construction.
 //! - [`latency`] — fixed-size latency histograms for p50/p99/p99.9/max.
 //! - [`config`] — `config/gateway.toml`.
+//! - [`report`] — the exit report ([`GatewayReport`]), written here and read by the supervisor.
 //! - [`app`] — the imperative shell run by `proprio-gateway` and `proprio gateway`: the port
 //!   (open, handshake, reopen with backoff), the bus, signals, tracing events, the exit report.
 
@@ -13,6 +14,8 @@ pub mod app;
 pub mod config;
 pub mod latency;
 pub mod link;
+pub mod report;
 
 pub use config::GatewayConfig;
 pub use link::{Inbound, Limits, Link, Reply};
+pub use report::GatewayReport;

@@ -33,6 +33,7 @@
 //! kept for the report live in a list reserved at start ([`REPORT_DETECTIONS`]; later ones are
 //! counted only).
 
+use crate::report::{DetectionEntry, ObserverReport};
 use crate::{Observer, ObserverConfig, SAMPLE_PERIOD_S};
 use anyhow::Context;
 use proprio_bus::{
@@ -43,7 +44,6 @@ use proprio_config::RobotConfig;
 use proprio_gait::GaitConfig;
 use proprio_gateway::latency::Histogram;
 use proprio_wire::Status;
-use serde_json::json;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
@@ -237,8 +237,8 @@ pub fn run(args: &ObserverArgs) -> anyhow::Result<()> {
         "observer stopped"
     );
     if let Some(path) = &args.report {
-        let json = report_json(&lp, &*lp.observer);
-        std::fs::write(path, serde_json::to_string_pretty(&json)?)
+        let report = report(&lp, &*lp.observer);
+        std::fs::write(path, serde_json::to_string_pretty(&report)?)
             .with_context(|| format!("cannot write the report {}", path.display()))?;
     }
     Ok(())
@@ -373,55 +373,32 @@ impl Loop<'_> {
     }
 }
 
+/// The name of a detection kind, for tracing (`unknown` for a code that is none).
 fn kind_name(kind: Option<DetectionKind>) -> &'static str {
-    match kind {
-        Some(DetectionKind::None) => "none",
-        Some(DetectionKind::Stair) => "stair",
-        Some(DetectionKind::Obstacle) => "obstacle",
-        Some(DetectionKind::Touchdown) => "touchdown",
-        None => "unknown",
-    }
+    kind.map_or("unknown", DetectionKind::name)
 }
 
-fn report_json(lp: &Loop<'_>, observer: &Observer) -> serde_json::Value {
-    let lat = |h: &Histogram| {
-        let s = h.stats();
-        json!({"p50": s.p50, "p99": s.p99, "p999": s.p999, "max": s.max, "count": s.count})
-    };
+fn report(lp: &Loop<'_>, observer: &Observer) -> ObserverReport {
     let n = &lp.n;
-    let detections: Vec<_> = lp
-        .detections
-        .iter()
-        .map(|d| {
-            json!({
-                "t_s": d.t_s,
-                "seq": d.seq,
-                "leg": d.leg,
-                "kind": kind_name(d.kind()),
-                "r_pos": d.r_pos,
-                "r_vel": d.r_vel,
-            })
-        })
-        .collect();
-    json!({
-        "cycles": n.cycles,
-        "sample_period_s": SAMPLE_PERIOD_S,
-        "seq_gaps": n.seq_gaps,
-        "commands_matched": n.commands_matched,
-        "commands_newest": n.commands_newest,
-        "commands_none": n.commands_none,
-        "status_none": n.status_none,
-        "status_unpaired": n.status_unpaired,
-        "board_off": n.board_off,
-        "offline_valid_cycles": n.offline_valid,
-        "online_valid_cycles": n.online_valid,
-        "offline_rebuilds": observer.rebuilds(),
-        "detections_total": n.detections_total,
-        "detections_dropped": observer.dropped_detections(),
-        "detections": detections,
-        "compute_us": lat(&lp.compute),
-        "state_to_residuals_us": lat(&lp.state_to_residuals),
-    })
+    ObserverReport {
+        cycles: n.cycles,
+        sample_period_s: SAMPLE_PERIOD_S,
+        seq_gaps: n.seq_gaps,
+        commands_matched: n.commands_matched,
+        commands_newest: n.commands_newest,
+        commands_none: n.commands_none,
+        status_none: n.status_none,
+        status_unpaired: n.status_unpaired,
+        board_off: n.board_off,
+        offline_valid_cycles: n.offline_valid,
+        online_valid_cycles: n.online_valid,
+        offline_rebuilds: observer.rebuilds(),
+        detections_total: n.detections_total,
+        detections_dropped: observer.dropped_detections(),
+        detections: lp.detections.iter().map(DetectionEntry::from).collect(),
+        compute_us: lp.compute.stats(),
+        state_to_residuals_us: lp.state_to_residuals.stats(),
+    }
 }
 
 #[cfg(test)]

@@ -12,6 +12,8 @@
 //! - [`ring`] — the fixed-size history rings.
 //! - [`app`] — the imperative shell run by `proprio-observer` and `proprio observer`: the
 //!   bus, pairing each state with its command and the behavior's status, tracing, the report.
+//! - [`report`] — the exit report ([`ObserverReport`]), written here and read by the
+//!   supervisor.
 //!
 //! # Which PWM the observer uses
 //! The motors are driven through the gateway, which clamps each command to the drivers' limit
@@ -34,6 +36,7 @@ pub mod detect;
 pub mod momentum;
 pub mod offline;
 pub mod online;
+pub mod report;
 pub mod ring;
 
 pub use config::{ObserverConfig, PwmSource};
@@ -41,6 +44,7 @@ pub use detect::{DetectSettings, Detector};
 pub use momentum::MomentumObserver;
 pub use offline::{OfflineBuild, OfflineError, OfflineReference, OfflineSettings, Sample};
 pub use online::{Applied, OnlineObserver, MAX_HORIZON};
+pub use report::ObserverReport;
 
 use detect::DetectInputs;
 use offline::MAX_DELAY_STEPS;

@@ -1,5 +1,6 @@
 //! `f64` fields whose JSON form writes a non-finite value as `null` (JSON has no NaN or ∞) and
-//! reads `null` back as NaN, for the serde derives of this crate's types.
+//! reads `null` back as NaN: `#[serde(with = "proprio_bus::finite")]`, for the serde derives of
+//! this crate's types and of the services' reports.
 
 use serde::{Deserialize, Deserializer, Serializer};
 

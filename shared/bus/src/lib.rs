@@ -17,12 +17,12 @@
 //!
 //! Modules: [`payload`] (message types), [`names`] (topics and service names), [`bus`] (the
 //! per-process handle and its settings), [`pubsub`] (the ports), [`clock`] (the shared clock),
-//! [`error`].
+//! [`error`]; and [`finite`] (JSON numbers for the serde derives).
 
 pub mod bus;
 pub mod clock;
 pub mod error;
-mod finite;
+pub mod finite;
 pub mod names;
 pub mod observer;
 pub mod payload;

@@ -19,7 +19,7 @@ use proprio_wire::{
 use crate::config::{out_of_range, BoardConfig, BoardError, InitialPose};
 use crate::faults::{Faults, MAX_GARBAGE};
 use crate::physics::{Legs, Physics};
-use crate::report::{BoardCounters, LinkCounters, Report, SentFrame, TruthRecord, WorldRecord};
+use crate::report::{BoardCounters, LinkCounters, Report, SentFrame, TruthParams, WorldRecord};
 use crate::sensors::Sensors;
 use crate::watchdog::Watchdog;
 use proprio_sim::rng::Rng;
@@ -407,7 +407,7 @@ impl Board {
             seed: self.seed,
             board_id: self.hello.board_id,
             board_time_s: self.board_time_us() as f64 * 1e-6,
-            truth: TruthRecord::new(
+            truth: TruthParams::new(
                 self.physics.params(),
                 self.delay_ms,
                 self.supply_v0,

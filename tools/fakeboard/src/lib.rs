@@ -45,6 +45,6 @@ pub use config::{parse_truth, BoardConfig, BoardError, InitialPose, TruthScale, 
 pub use faults::{FaultConfig, Stall, MAX_GARBAGE};
 pub use pacing::{Hold, PaceCounters, PaceRule, Pacing};
 pub use report::{
-    BoardCounters, LinkCounters, Report, RxCounters, SentFrame, SentLog, WorldRecord,
+    BoardCounters, LinkCounters, Report, RxCounters, SentFrame, SentLog, TruthParams, WorldRecord,
 };
 pub use sensors::SensorConfig;

@@ -50,7 +50,8 @@ pub enum Hold {
 }
 
 /// Counters of the pauses, for the board's report.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct PaceCounters {
     /// Ticks that waited for the host.
     pub pauses: u64,

@@ -1,12 +1,16 @@
 //! The board's truthful record: counters of everything it did (frames built, dropped,
 //! duplicated, corrupted; garbage; stalls; commands; watchdog trips; timing), the link counters
 //! of the binary's I/O, the JSON report written at exit, and the per-frame sent log.
+//!
+//! The report ([`Report`], `--report FILE`, `board.json`) is one type, written by the board and
+//! read back by the supervisor (`proprio sim`, `proprio loopback`); a key renamed or missing is
+//! an error when it is read, not a zero.
 
 use std::io::{self, Write};
 
 use proprio_model::LegParams;
 use proprio_wire::{DecoderStats, Kind};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// Counters of the pure board: what it decided to send and what it received.
 ///
@@ -16,7 +20,8 @@ use serde::Serialize;
 ///   one sequence number, dropped or not);
 /// - on a clean link the host decodes `frames_sent + frames_duplicated − frames_corrupted`
 ///   valid frames.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct BoardCounters {
     /// Ticks run (1 ms each).
     pub ticks: u64,
@@ -63,7 +68,8 @@ pub struct BoardCounters {
 }
 
 /// [`DecoderStats`] of the board's receiver, as a serialisable record.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct RxCounters {
     pub frames_ok: u64,
     pub crc_errors: u64,
@@ -89,7 +95,8 @@ impl From<DecoderStats> for RxCounters {
 }
 
 /// Counters of the binary's serial I/O (what the port did with the board's bytes).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct LinkCounters {
     /// Bytes the port accepted.
     pub bytes_written: u64,
@@ -116,9 +123,10 @@ pub struct LinkCounters {
     pub clock_slips: u64,
 }
 
-/// The truth the board simulated, for the report.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
-pub struct TruthRecord {
+/// The leg parameters, delay and supply the board simulated (the report's `truth`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TruthParams {
     pub l1: f64,
     pub l2: f64,
     pub m1: f64,
@@ -143,7 +151,7 @@ pub struct TruthRecord {
     pub sag_v_per_s: f64,
 }
 
-impl TruthRecord {
+impl TruthParams {
     pub fn new(p: &LegParams, delay_ms: f64, supply_v: f64, sag_v_per_s: f64) -> Self {
         Self {
             l1: p.l1,
@@ -168,12 +176,13 @@ impl TruthRecord {
 }
 
 /// The JSON report written at exit.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Report {
     pub seed: u64,
     pub board_id: u32,
     pub board_time_s: f64,
-    pub truth: TruthRecord,
+    pub truth: TruthParams,
     pub board: BoardCounters,
     pub link: LinkCounters,
     /// What happened in the scenario's world, when there was one.
@@ -182,7 +191,8 @@ pub struct Report {
 }
 
 /// The world's truth at the end of a run.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct WorldRecord {
     /// Highest tread carrying a front and a rear foot at once.
     pub stairs_climbed: u32,

@@ -395,3 +395,26 @@ fn truth_scaling_and_bad_poses_are_checked() {
     let err = Board::new(&robot, &unreachable).unwrap_err().to_string();
     assert!(err.starts_with("initial_pose.toe[0]"), "{err}");
 }
+
+#[test]
+fn the_report_reads_back_as_written_and_refuses_a_renamed_key() {
+    let robot = robot();
+    let scenario = proprio_sim::Scenario::parse(
+        std::path::Path::new("fall.toml"),
+        "[robot]\nstart_z = 0.4\nstart_pitch = 1.0\n",
+    )
+    .unwrap();
+    let mut board = Board::new(&robot, &BoardConfig::for_scenario(&scenario)).unwrap();
+    for _ in 0..200 {
+        board.tick(NONE);
+    }
+    let report = board.report(proprio_fakeboard::LinkCounters::default());
+    let world = report.world.as_ref().expect("a scenario has a world");
+    assert!(world.fell.is_some() && !world.events.is_empty(), "{world:?}");
+    let text = serde_json::to_string_pretty(&report).unwrap();
+    let back: proprio_fakeboard::Report = serde_json::from_str(&text).unwrap();
+    assert_eq!(back, report);
+    let renamed = text.replace("\"stairs_climbed\"", "\"stairs_up\"");
+    let err = serde_json::from_str::<proprio_fakeboard::Report>(&renamed).unwrap_err();
+    assert!(err.to_string().contains("stairs_up"), "{err}");
+}

@@ -1,7 +1,7 @@
 //! The behavior and the observer together on the simulated world, in lockstep (issue 6): what
 //! the climbing behavior does today, checked against the world's truth.
 
-use proprio_behavior::Task;
+use proprio_behavior::{ChangeReason, Task};
 use proprio_bus::{DetectionKind, Mode};
 use proprio_config::RobotConfig;
 use proprio_gateway::Limits;
@@ -105,7 +105,7 @@ fn all_ten_stairs_are_climbed_and_the_first_is_detected_in_its_riser_contact_cyc
     );
     let changes = h.controller().changes();
     let bound = changes.iter().find(|c| c.to == Mode::BoundFront).expect("a front bound");
-    assert_eq!((bound.from, bound.reason), (Mode::Trot, "stair contact"));
+    assert_eq!((bound.from, bound.reason), (Mode::Trot, ChangeReason::StairContact));
     // Both pairs bounded up every stair; the exit came after a level bound cycle or a level
     // tread trot with no riser ahead.
     let bounds = |m: Mode| changes.iter().filter(|c| c.to == m).count();

@@ -14,7 +14,6 @@ use proprio_config::RobotConfig;
 use proprio_model::motor::{pd, PdGains};
 use proprio_model::{inverse_kinematics, Vec2};
 use proprio_wire::Status;
-use serde_json::json;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
@@ -49,8 +48,9 @@ pub struct HoldArgs {
     pub json: bool,
 }
 
-/// What the holder saw, for the loopback report.
-#[derive(Debug, Default, Clone, Copy)]
+/// What the holder saw: its `--json` line, read back by the loopback.
+#[derive(Debug, Default, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct HoldSummary {
     pub states: u64,
     pub commands: u64,
@@ -58,19 +58,6 @@ pub struct HoldSummary {
     pub max_error_after_settle_rad: f64,
     pub board_status: u32,
     pub latched_after_armed: bool,
-}
-
-impl HoldSummary {
-    pub fn to_json(self) -> serde_json::Value {
-        json!({
-            "states": self.states,
-            "commands": self.commands,
-            "final_error_rad": self.final_error_rad,
-            "max_error_after_settle_rad": self.max_error_after_settle_rad,
-            "board_status": self.board_status,
-            "latched_after_armed": self.latched_after_armed,
-        })
-    }
 }
 
 pub fn run(args: &HoldArgs) -> anyhow::Result<()> {
@@ -132,7 +119,7 @@ pub fn run(args: &HoldArgs) -> anyhow::Result<()> {
     }
     info!(states = sum.states, final_error_rad = sum.final_error_rad, "holder stopped");
     if args.json {
-        println!("{}", sum.to_json());
+        println!("{}", serde_json::to_string(&sum)?);
     }
     Ok(())
 }

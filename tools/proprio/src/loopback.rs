@@ -3,10 +3,13 @@
 //! holds every leg for `--seconds`, then stops them and prints the board's and the gateway's
 //! counters and timing (frame-in → frame-out, round trip) and how well the legs were held.
 
-use crate::supervise::{expect_line, Service};
+use crate::hold::HoldSummary;
+use crate::supervise::{expect_line, read_report, Service};
 use anyhow::{bail, Context};
 use clap::Args;
-use serde_json::{json, Value};
+use proprio_fakeboard::Report as BoardReport;
+use proprio_gateway::GatewayReport;
+use serde::Serialize;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
@@ -38,10 +41,16 @@ pub struct LoopbackArgs {
     pub json: bool,
 }
 
-fn read_json(path: &Path, who: &str) -> anyhow::Result<Value> {
-    let text =
-        std::fs::read_to_string(path).with_context(|| format!("the {who} wrote no report"))?;
-    serde_json::from_str(&text).with_context(|| format!("the {who}'s report is not JSON"))
+/// The `--json` output: the run's settings and what the holder, the gateway and the board
+/// reported.
+#[derive(Serialize)]
+struct LoopbackOutput {
+    seconds: f64,
+    corrupt_rate: f64,
+    drop_rate: f64,
+    holder: HoldSummary,
+    gateway: GatewayReport,
+    board: BoardReport,
 }
 
 fn s(p: &Path) -> String {
@@ -142,8 +151,8 @@ fn run_in(args: &LoopbackArgs, prefix: &str, dir: &Path) -> anyhow::Result<()> {
         }
         reader.join().map_err(|_| anyhow::anyhow!("holder output reader panicked"))?
     })?;
-    let holder_summary: Value =
-        serde_json::from_str(&holder_json).context("the holder's summary is not JSON")?;
+    let holder: HoldSummary =
+        serde_json::from_str(&holder_json).context("the holder's summary does not read")?;
     let gw_status = gateway.stop(Duration::from_secs(5))?;
     let board_status = board.stop(Duration::from_secs(5))?;
     if !gw_status.success() {
@@ -152,52 +161,53 @@ fn run_in(args: &LoopbackArgs, prefix: &str, dir: &Path) -> anyhow::Result<()> {
     if !board_status.success() {
         bail!("the simulated board failed ({board_status})");
     }
-    let out = json!({
-        "seconds": args.seconds,
-        "corrupt_rate": args.corrupt_rate,
-        "drop_rate": args.drop_rate,
-        "holder": holder_summary,
-        "gateway": read_json(&gateway_report, "gateway")?,
-        "board": read_json(&board_report, "simulated board")?,
-    });
+    let out = LoopbackOutput {
+        seconds: args.seconds,
+        corrupt_rate: args.corrupt_rate,
+        drop_rate: args.drop_rate,
+        holder,
+        gateway: read_report(&gateway_report, "gateway")?,
+        board: read_report(&board_report, "simulated board")?,
+    };
     if args.json {
-        println!("{out}");
+        println!("{}", serde_json::to_string(&out)?);
     } else {
-        print_table(&out);
+        print_table(&out)?;
     }
     Ok(())
 }
 
-fn print_table(v: &Value) {
-    let g = &v["gateway"];
-    let b = &v["board"];
-    let h = &v["holder"];
+fn print_table(v: &LoopbackOutput) -> anyhow::Result<()> {
+    let (g, h) = (&v.gateway, &v.holder);
     println!(
         "link self-test: {} s, byte corruption {}, frame drops {}",
-        v["seconds"], v["corrupt_rate"], v["drop_rate"]
+        v.seconds, v.corrupt_rate, v.drop_rate
     );
-    println!("board    {b}");
+    println!("board    {}", serde_json::to_string(&v.board)?);
     println!(
         "gateway  frames ok {}  crc errors {}  malformed {}  resyncs {}  seq gaps {}  commands sent {}  zeroed by timeout {}",
-        g["frames_ok"], g["crc_errors"], g["malformed"], g["resyncs"], g["seq_gaps"], g["commands_sent"], g["commands_zeroed_by_timeout"]
+        g.frames_ok, g.crc_errors, g.malformed, g.resyncs, g.seq_gaps, g.commands_sent, g.commands_zeroed_by_timeout
     );
-    for (name, key) in
-        [("frame-in → frame-out", "frame_in_to_out_us"), ("round trip", "round_trip_us")]
+    for (name, l) in
+        [("frame-in → frame-out", &g.frame_in_to_out_us), ("round trip", &g.round_trip_us)]
     {
-        let l = &g[key];
         println!(
             "{name:<22} p50 {} µs  p99 {} µs  p99.9 {} µs  max {:.1} µs  ({} samples)",
-            l["p50"],
-            l["p99"],
-            l["p999"],
-            l["max"].as_f64().unwrap_or(0.0),
-            l["count"]
+            json_number(l.p50),
+            json_number(l.p99),
+            json_number(l.p999),
+            l.max,
+            l.count
         );
     }
     println!(
         "holder   {} states, final error {:.4} rad, max error after settling {:.4} rad",
-        h["states"],
-        h["final_error_rad"].as_f64().unwrap_or(f64::NAN),
-        h["max_error_after_settle_rad"].as_f64().unwrap_or(f64::NAN)
+        h.states, h.final_error_rad, h.max_error_after_settle_rad
     );
+    Ok(())
+}
+
+/// A number as JSON writes it (`12.0`, `null` for non-finite), as the table always showed it.
+fn json_number(x: f64) -> String {
+    serde_json::to_string(&serde_json::Number::from_f64(x)).unwrap_or_else(|_| "null".into())
 }

@@ -46,25 +46,27 @@
 //! of behavior + observer is measured around the controller's step, inside the harness loop.
 
 use crate::summary::{
-    fall_reason, human, truth_record, DetectionRecord, GatewayCounters, HostStallStats, Latency,
-    LinkSummary, LoopStats, ModeChangeRecord, Outcome, Summary,
+    human, BoardSummary, ContactRecord, DetectionRecord, EndedBy, GatewayCounters, HostStallStats,
+    LinkSummary, LoopStats, ModeChangeRecord, Outcome, Runner, Summary,
 };
+use crate::supervise::read_report;
 use anyhow::{anyhow, bail, Context};
 use clap::Args;
-use proprio_behavior::app::{mode_name, task_of, trace_change};
+use proprio_behavior::app::{task_of, trace_change};
+use proprio_behavior::BehaviorReport;
 use proprio_bus::{
-    qos, BehaviorStatus, Bus, Command, LinkHealth, Mode, Residuals, State, Topic, Wake,
+    qos, BehaviorStatus, Bus, Command, DetectionKind, LinkHealth, Mode, Residuals, State, Topic,
+    Wake,
 };
 use proprio_config::RobotConfig;
 use proprio_gait::GaitConfig;
 use proprio_gateway::config::GatewayConfig;
 use proprio_gateway::latency::Histogram;
-use proprio_gateway::Limits;
+use proprio_gateway::{GatewayReport, Limits};
 use proprio_lockstep::{Controller, Harness, HostStalls, Runtime, Stalling};
-use proprio_observer::ObserverConfig;
+use proprio_observer::{ObserverConfig, ObserverReport};
 use proprio_recording::{Overflow, Recorder, RecorderConfig, RecorderStats};
-use proprio_sim::Scenario;
-use serde_json::Value;
+use proprio_sim::{Fall, Scenario, TruthEvent};
 use std::ffi::OsString;
 use std::io::{BufRead, BufReader, Read, Write};
 use std::os::unix::process::CommandExt;
@@ -232,7 +234,7 @@ fn finish(summary: &Summary, plan: &Plan) -> anyhow::Result<()> {
         .with_context(|| format!("cannot write {}", path.display()))?;
     println!("{}", human(summary));
     println!("  summary: {}", path.display());
-    if summary.ended_by == "interrupted" {
+    if summary.ended_by == EndedBy::Interrupted {
         bail!("interrupted");
     }
     Ok(())
@@ -299,15 +301,15 @@ fn stair_count(s: &Scenario) -> u32 {
     s.world.stairs.as_ref().map_or(0, |st| st.count)
 }
 
-fn outcome(s: &Scenario, climbed: u32, fell: Option<String>, mode: Mode) -> Outcome {
+fn outcome(s: &Scenario, climbed: u32, fell: Option<Fall>, mode: Mode) -> Outcome {
     let count = stair_count(s);
     Outcome {
         stairs_climbed: climbed,
         stair_count: count,
         reached_top: count > 0 && climbed >= count,
         fell: fell.is_some(),
-        fell_reason: fell,
-        final_mode: mode_name(mode).into(),
+        fell_reason: fell.map(|f| f.to_string()),
+        final_mode: mode,
     }
 }
 
@@ -361,11 +363,11 @@ fn run_in_process(args: &SimArgs, plan: &Plan, stop: &AtomicBool) -> anyhow::Res
 
     let ticks = (plan.duration_s * 1000.0).round() as u64;
     let (mut seen_detections, mut seen_changes) = (0, 0);
-    let mut ended_by = "duration";
+    let mut ended_by = EndedBy::Duration;
     let mut last_board_ns = 0;
     for _ in 0..ticks {
         if stop.load(Ordering::Relaxed) {
-            ended_by = "interrupted";
+            ended_by = EndedBy::Interrupted;
             break;
         }
         let step = h.step();
@@ -390,8 +392,8 @@ fn run_in_process(args: &SimArgs, plan: &Plan, stop: &AtomicBool) -> anyhow::Res
         let rt = rt(h.controller());
         for d in &rt.detections()[seen_detections..] {
             rec.detection((d.t_s * 1e9) as u64, d);
-            let r = DetectionRecord::from_detection(d);
-            if r.kind == "touchdown" {
+            let r = DetectionRecord::from(d);
+            if r.kind == DetectionKind::Touchdown {
                 tracing::debug!(t_s = r.t, leg = r.leg, "touchdown detected");
             } else {
                 info!(
@@ -410,11 +412,11 @@ fn run_in_process(args: &SimArgs, plan: &Plan, stop: &AtomicBool) -> anyhow::Res
         }
         seen_changes = rt.changes().len();
         if h.world().fell().is_some() {
-            ended_by = "fell";
+            ended_by = EndedBy::Fell;
             break;
         }
         if rt.behavior().mode() == Mode::Done {
-            ended_by = "done";
+            ended_by = EndedBy::Done;
             break;
         }
     }
@@ -422,40 +424,30 @@ fn run_in_process(args: &SimArgs, plan: &Plan, stop: &AtomicBool) -> anyhow::Res
     log_recording(&plan.out.join("recording.mcap"), &stats);
 
     let world = h.world();
-    let fell = world.fell().map(|f| fall_reason(&serde_json::to_value(f).unwrap_or(Value::Null)));
-    let truth = world
-        .events()
-        .iter()
-        .filter_map(|e| serde_json::to_value(e).ok())
-        .filter_map(|v| truth_record(&v))
-        .collect();
+    let truth = world.events().iter().filter_map(ContactRecord::of).collect();
     let stalled = h.controller();
     let (t, rt) = (&stalled.inner, rt(stalled));
-    let board = serde_json::to_value(h.board().counters())?;
+    let board =
+        BoardSummary { counters: *h.board().counters(), max_late_us: None, clock_slips: None };
     Ok(Summary {
         scenario: args.scenario.display().to_string(),
-        runner: "in-process".into(),
+        runner: Runner::InProcess,
         seed: plan.seed,
         sim_time_s: world.time_s(),
-        ended_by: ended_by.into(),
-        outcome: outcome(&plan.scenario, world.stairs_climbed(), fell, rt.behavior().mode()),
-        detections: rt.detections().iter().map(DetectionRecord::from_detection).collect(),
+        ended_by,
+        outcome: outcome(
+            &plan.scenario,
+            world.stairs_climbed(),
+            world.fell(),
+            rt.behavior().mode(),
+        ),
+        detections: rt.detections().iter().map(DetectionRecord::from).collect(),
         truth,
-        mode_changes: rt
-            .changes()
-            .iter()
-            .map(|c| ModeChangeRecord {
-                t: c.t_s,
-                from: mode_name(c.from).into(),
-                to: mode_name(c.to).into(),
-                reason: c.reason.into(),
-                leg: c.leg.map(|l| l as u8),
-            })
-            .collect(),
+        mode_changes: rt.changes().iter().map(ModeChangeRecord::from).collect(),
         loop_stats: LoopStats {
             cycles: t.cycles,
             missed_deadlines: t.missed,
-            frame_in_to_out_us: t.compute.stats().into(),
+            frame_in_to_out_us: t.compute.stats(),
             host_stalls: (args.host_stall_rate > 0.0).then_some(HostStallStats {
                 rate: args.host_stall_rate,
                 max_ms: args.host_stall_max_ms,
@@ -463,7 +455,10 @@ fn run_in_process(args: &SimArgs, plan: &Plan, stop: &AtomicBool) -> anyhow::Res
                 stalled_cycles: stalled.cycles,
             }),
         },
-        link: LinkSummary { gateway: GatewayCounters::from_health(&h.link().health(true)), board },
+        link: LinkSummary {
+            gateway: GatewayCounters::from(&h.link().health(true)),
+            board: Some(board),
+        },
     })
 }
 
@@ -693,70 +688,29 @@ fn record(
         // The subscribers queue 16 samples: 16 ms at 1 kHz.
         std::thread::sleep(Duration::from_millis(2));
     }
-    // The board has stopped: its truth log is complete.
-    if let Ok(text) = std::fs::read_to_string(truth_log) {
-        for v in text.lines().filter_map(|l| serde_json::from_str::<Value>(l).ok()) {
-            if let Some(e) = truth_event(&v) {
-                rec.truth((e.time_s * 1e9) as u64, &e);
-            }
+    // The board has stopped: its truth log is complete (`proprio run` has none).
+    if truth_log.exists() {
+        for e in read_truth_log(truth_log)? {
+            rec.truth((e.time_s * 1e9) as u64, &e);
         }
     }
     Ok(rec.finish()?)
 }
 
-/// A truth-log line back as the world's event (the log is the event's serde serialisation).
-fn truth_event(v: &Value) -> Option<proprio_sim::TruthEvent> {
-    use proprio_sim::{ContactKind, Event, FallReason, TruthEvent};
-    fn contact(v: &Value) -> Option<ContactKind> {
-        Some(match v {
-            Value::String(s) => match s.as_str() {
-                "None" => ContactKind::None,
-                "Floor" => ContactKind::Floor,
-                "Landing" => ContactKind::Landing,
-                _ => return None,
-            },
-            Value::Object(m) => {
-                let (k, n) = m.iter().next()?;
-                let n = u32::try_from(n.as_u64()?).ok()?;
-                match k.as_str() {
-                    "Riser" => ContactKind::Riser(n),
-                    "Edge" => ContactKind::Edge(n),
-                    "Tread" => ContactKind::Tread(n),
-                    "Obstacle" => ContactKind::Obstacle(n),
-                    _ => return None,
-                }
-            }
-            _ => return None,
-        })
-    }
-    let e = &v["event"];
-    let event = if let Some(c) = e.get("ToeFirstContact") {
-        Event::ToeFirstContact {
-            leg: u8::try_from(c["leg"].as_u64()?).ok()?,
-            kind: contact(&c["kind"])?,
-        }
-    } else if let Some(c) = e.get("BodyContact") {
-        Event::BodyContact { kind: contact(&c["kind"])? }
-    } else if let Some(c) = e.get("StairsClimbed") {
-        Event::StairsClimbed { tread: u32::try_from(c["tread"].as_u64()?).ok()? }
-    } else if let Some(f) = e.get("Fell") {
-        let r = &f["reason"];
-        let reason = if let Some(p) = r.get("Pitch") {
-            FallReason::Pitch { pitch: p["pitch"].as_f64()? }
-        } else {
-            FallReason::BodyContact { kind: contact(&r.get("BodyContact")?["kind"])? }
-        };
-        Event::Fell { reason }
-    } else {
-        return None;
-    };
-    Some(TruthEvent { time_s: v["time_s"].as_f64()?, event })
-}
-
-fn read_json(path: &Path, who: &str) -> anyhow::Result<Value> {
+/// The board's truth log (`--truth-log`): one [`TruthEvent`] a line, as the board writes them.
+/// A line that is not one is an error naming the file and the line.
+fn read_truth_log(path: &Path) -> anyhow::Result<Vec<TruthEvent>> {
     let text = std::fs::read_to_string(path)
-        .with_context(|| format!("the {who} wrote no report ({})", path.display()))?;
-    serde_json::from_str(&text).with_context(|| format!("the {who}'s report is not JSON"))
+        .with_context(|| format!("cannot read the truth log {}", path.display()))?;
+    text.lines()
+        .enumerate()
+        .filter(|(_, line)| !line.trim().is_empty())
+        .map(|(i, line)| {
+            serde_json::from_str(line).with_context(|| {
+                format!("the truth log {} line {}: not a truth event", path.display(), i + 1)
+            })
+        })
+        .collect()
 }
 
 fn os(s: &str) -> OsString {
@@ -968,28 +922,29 @@ fn supervise(
     fell: &AtomicBool,
     flags: &Flags,
     deadline: Option<std::time::Instant>,
-) -> anyhow::Result<&'static str> {
+) -> anyhow::Result<EndedBy> {
     loop {
         if stop.load(Ordering::Relaxed) {
-            return Ok("interrupted");
+            return Ok(EndedBy::Interrupted);
         }
         if deadline.is_some_and(|d| std::time::Instant::now() >= d) {
-            return Ok("duration");
+            return Ok(EndedBy::Duration);
         }
         for kid in kids.iter_mut() {
             if let Some(status) = kid.exited()? {
                 if kid.name == "board" && status.success() {
-                    return Ok(if fell.load(Ordering::Relaxed) { "fell" } else { "duration" });
+                    let fell = fell.load(Ordering::Relaxed);
+                    return Ok(if fell { EndedBy::Fell } else { EndedBy::Duration });
                 }
                 kid.drain();
                 bail!("the {} exited unexpectedly ({status})", kid.name);
             }
         }
         if fell.load(Ordering::Relaxed) {
-            return Ok("fell");
+            return Ok(EndedBy::Fell);
         }
         if flags.done.load(Ordering::Relaxed) {
-            return Ok("done");
+            return Ok(EndedBy::Done);
         }
         std::thread::sleep(Duration::from_millis(20));
     }
@@ -998,70 +953,54 @@ fn supervise(
 fn summarise_processes(
     args: &SimArgs,
     plan: &Plan,
-    ended_by: &str,
+    ended_by: EndedBy,
     report: &dyn Fn(&str) -> PathBuf,
     truth_log: &Path,
 ) -> anyhow::Result<Summary> {
     // `proprio run` has no simulated board: no board report, no world, no truth.
-    let board =
-        if plan.port.is_some() { Value::Null } else { read_json(&report("board"), "board")? };
-    let gateway = read_json(&report("gateway"), "gateway")?;
-    let observer = read_json(&report("observer"), "observer")?;
-    let behavior = read_json(&report("behavior"), "behavior")?;
-    let world = &board["world"];
-    let climbed = world["stairs_climbed"].as_u64().and_then(|n| u32::try_from(n).ok()).unwrap_or(0);
-    let fell = (!world["fell"].is_null()).then(|| fall_reason(&world["fell"]));
-    let mode = behavior["mode"].as_str().unwrap_or("stand");
-    let truth = match std::fs::read_to_string(truth_log) {
-        Ok(text) => text
-            .lines()
-            .filter_map(|l| serde_json::from_str::<Value>(l).ok())
-            .filter_map(|v| truth_record(&v))
-            .collect(),
-        Err(e) => {
-            warn!("cannot read the truth log {}: {e}", truth_log.display());
-            Vec::new()
-        }
+    let board: Option<proprio_fakeboard::Report> = match plan.port {
+        Some(_) => None,
+        None => Some(read_report(&report("board"), "board")?),
     };
-    let list = |v: &Value| v.as_array().cloned().unwrap_or_default();
-    let counters = &board["board"];
+    let gateway: GatewayReport = read_report(&report("gateway"), "gateway")?;
+    let observer: ObserverReport = read_report(&report("observer"), "observer")?;
+    let behavior: BehaviorReport = read_report(&report("behavior"), "behavior")?;
+    let world = board.as_ref().and_then(|b| b.world.as_ref());
+    let truth = match board {
+        Some(_) => read_truth_log(truth_log)?.iter().filter_map(ContactRecord::of).collect(),
+        None => Vec::new(),
+    };
     // The board's own lateness (its clock slips when this machine stalls it) beside its counters.
-    let mut board_counters = counters.clone();
-    if let Some(obj) = board_counters.as_object_mut() {
-        for key in ["max_late_us", "clock_slips"] {
-            obj.insert(key.into(), board["link"][key].clone());
-        }
-    }
-    let missed = counters["late_ticks"].as_u64().unwrap_or(0)
-        + gateway["commands_zeroed_by_timeout"].as_u64().unwrap_or(0);
-    let mut outcome = outcome(&plan.scenario, climbed, fell, Mode::Stand);
-    outcome.final_mode = mode.into();
+    let board_summary = board.as_ref().map(|b| BoardSummary {
+        counters: b.board,
+        max_late_us: Some(b.link.max_late_us),
+        clock_slips: Some(b.link.clock_slips),
+    });
+    let late_ticks = board.as_ref().map_or(0, |b| b.board.late_ticks);
+    let missed = late_ticks + gateway.commands_zeroed_by_timeout;
     Ok(Summary {
         scenario: args.scenario.display().to_string(),
-        runner: "multi-process".into(),
+        runner: Runner::MultiProcess,
         seed: plan.seed,
         // Without a simulated board (`proprio run`): the behavior's cycles, one per board ms.
-        sim_time_s: board["board_time_s"]
-            .as_f64()
-            .unwrap_or(behavior["cycles"].as_u64().unwrap_or(0) as f64 * 1e-3),
-        ended_by: ended_by.into(),
-        outcome,
-        detections: list(&observer["detections"])
-            .iter()
-            .filter_map(DetectionRecord::from_json)
-            .collect(),
+        sim_time_s: board.as_ref().map_or(behavior.cycles as f64 * 1e-3, |b| b.board_time_s),
+        ended_by,
+        outcome: outcome(
+            &plan.scenario,
+            world.map_or(0, |w| w.stairs_climbed),
+            world.and_then(|w| w.fell),
+            behavior.mode,
+        ),
+        detections: observer.detections.iter().map(DetectionRecord::from).collect(),
         truth,
-        mode_changes: list(&behavior["mode_changes"])
-            .iter()
-            .filter_map(ModeChangeRecord::from_json)
-            .collect(),
+        mode_changes: behavior.mode_changes,
         loop_stats: LoopStats {
-            cycles: behavior["cycles"].as_u64().unwrap_or(0),
+            cycles: behavior.cycles,
             missed_deadlines: missed,
-            frame_in_to_out_us: Latency::from_json(&gateway["frame_in_to_out_us"]),
+            frame_in_to_out_us: gateway.frame_in_to_out_us,
             host_stalls: None,
         },
-        link: LinkSummary { gateway: GatewayCounters::from_json(&gateway), board: board_counters },
+        link: LinkSummary { gateway: GatewayCounters::from(&gateway), board: board_summary },
     })
 }
 
@@ -1091,27 +1030,42 @@ mod tests {
     }
 
     #[test]
-    fn truth_log_lines_read_back_as_events() {
-        use proprio_sim::{ContactKind, Event, FallReason, TruthEvent};
-        for e in [
-            TruthEvent {
-                time_s: 1.0,
-                event: Event::ToeFirstContact { leg: 1, kind: ContactKind::Riser(1) },
-            },
-            TruthEvent { time_s: 2.0, event: Event::StairsClimbed { tread: 3 } },
-            TruthEvent { time_s: 3.0, event: Event::BodyContact { kind: ContactKind::Edge(2) } },
-            TruthEvent {
-                time_s: 4.0,
-                event: Event::Fell { reason: FallReason::Pitch { pitch: 1.2 } },
-            },
-            TruthEvent {
-                time_s: 5.0,
-                event: Event::ToeFirstContact { leg: 0, kind: ContactKind::Landing },
-            },
+    fn a_renamed_or_missing_report_field_is_an_error_naming_the_file() {
+        use crate::supervise::read_report;
+        use proprio_bus::LinkHealth;
+        let dir = std::env::temp_dir().join(format!("proprio-report-test-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("gateway.json");
+        let good =
+            GatewayReport::new(&LinkHealth { frames_ok: 7, ..LinkHealth::default() }, 0, 0, 0);
+        let text = serde_json::to_string_pretty(&good).unwrap();
+        std::fs::write(&path, &text).unwrap();
+        let back: GatewayReport = read_report(&path, "gateway").unwrap();
+        assert_eq!(back, good);
+        for (bad, field) in [
+            (text.replace("\"commands_zeroed_by_timeout\"", "\"zeroed\""), "zeroed"),
+            (text.replace("\"frames_ok\": 7,", ""), "frames_ok"),
         ] {
-            let line = serde_json::to_string(&e).unwrap();
-            let v: Value = serde_json::from_str(&line).unwrap();
-            assert_eq!(truth_event(&v), Some(e), "{line}");
+            std::fs::write(&path, bad).unwrap();
+            let e = format!("{:#}", read_report::<GatewayReport>(&path, "gateway").unwrap_err());
+            assert!(
+                e.contains("the gateway's report") && e.contains(&path.display().to_string()),
+                "{e}"
+            );
+            assert!(e.contains(field), "{e}");
         }
+        std::fs::remove_file(&path).unwrap();
+        let e = format!("{:#}", read_report::<GatewayReport>(&path, "gateway").unwrap_err());
+        assert!(e.contains("the gateway wrote no report") && e.contains("gateway.json"), "{e}");
+        // A truth log line that is not an event is named by its line.
+        let log = dir.join("truth.jsonl");
+        std::fs::write(
+            &log,
+            "{\"time_s\":1.0,\"event\":{\"StairsClimbed\":{\"tread\":1}}}\n{\"time_s\":2.0}\n",
+        )
+        .unwrap();
+        let e = format!("{:#}", read_truth_log(&log).unwrap_err());
+        assert!(e.contains("truth.jsonl line 2"), "{e}");
+        let _ = std::fs::remove_dir_all(&dir);
     }
 }

@@ -7,31 +7,31 @@
 //! in the board's first tick, so they agree to a millisecond; multi-process the board ran a
 //! little while the services started).
 
-use proprio_bus::{Detection, DetectionKind, LatencyStats, LinkHealth};
+use proprio_bus::{Detection, DetectionKind, LatencyStats, LinkHealth, Mode};
+use proprio_fakeboard::BoardCounters;
+use proprio_gateway::GatewayReport;
+use proprio_observer::report::DetectionEntry;
+use proprio_sim::{ContactKind, Event, TruthEvent};
 use serde::{Deserialize, Serialize};
-use serde_json::Value;
+
+pub use proprio_behavior::ModeChangeRecord;
 
 /// The whole of `summary.json`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Summary {
     /// The scenario file the run used, as given.
     pub scenario: String,
-    /// `"multi-process"` (board on a pseudo-terminal, gateway, observer and behavior as
-    /// processes) or `"in-process"` (the lockstep harness, deterministic).
-    pub runner: String,
+    pub runner: Runner,
     /// Seed of the world's noise and faults (`--seed`, else the scenario's `[run] seed`).
     pub seed: u64,
     /// Simulated (board) time the run lasted, s.
     pub sim_time_s: f64,
-    /// Why the run ended: `"duration"` (the scenario's `[run] duration_s` or `--seconds` of
-    /// board time passed), `"done"` (the behavior reported mode `done`), `"fell"` (the truth
-    /// says the robot fell) or `"interrupted"` (Ctrl-C; the summary then covers the run so far).
-    pub ended_by: String,
+    pub ended_by: EndedBy,
     pub outcome: Outcome,
     /// Every detection of the observer, in order: stairs, obstacles and touchdowns.
     pub detections: Vec<DetectionRecord>,
     /// The world's first contacts of each toe with each stair and obstacle, in order.
-    pub truth: Vec<TruthRecord>,
+    pub truth: Vec<ContactRecord>,
     /// Every mode change of the behavior, in order.
     pub mode_changes: Vec<ModeChangeRecord>,
     /// Timing of the control loop.
@@ -39,6 +39,66 @@ pub struct Summary {
     pub loop_stats: LoopStats,
     /// The gateway's and the board's link counters.
     pub link: LinkSummary,
+}
+
+/// How the run ran.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Runner {
+    /// Board on a pseudo-terminal (or the real board), gateway, observer and behavior as
+    /// processes.
+    #[serde(rename = "multi-process")]
+    MultiProcess,
+    /// The lockstep harness in one thread, deterministic.
+    #[serde(rename = "in-process")]
+    InProcess,
+}
+
+impl Runner {
+    /// As `summary.json` writes it.
+    pub const fn name(self) -> &'static str {
+        match self {
+            Runner::MultiProcess => "multi-process",
+            Runner::InProcess => "in-process",
+        }
+    }
+}
+
+impl std::fmt::Display for Runner {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.pad(self.name())
+    }
+}
+
+/// Why the run ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum EndedBy {
+    /// The scenario's `[run] duration_s` or `--seconds` of board time passed.
+    Duration,
+    /// The behavior reported mode `done`.
+    Done,
+    /// The truth says the robot fell.
+    Fell,
+    /// Ctrl-C; the summary then covers the run so far.
+    Interrupted,
+}
+
+impl EndedBy {
+    /// As `summary.json` writes it.
+    pub const fn name(self) -> &'static str {
+        match self {
+            EndedBy::Duration => "duration",
+            EndedBy::Done => "done",
+            EndedBy::Fell => "fell",
+            EndedBy::Interrupted => "interrupted",
+        }
+    }
+}
+
+impl std::fmt::Display for EndedBy {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.pad(self.name())
+    }
 }
 
 /// What happened to the robot.
@@ -52,52 +112,84 @@ pub struct Outcome {
     pub reached_top: bool,
     /// The robot fell: pitch beyond 60° or the body touching the terrain.
     pub fell: bool,
-    /// Why it fell and when, e.g. `"pitch 1.07 rad at 12.345 s"`; `null` if it did not.
+    /// Why it fell and when, in words (the fall's [`Display`](std::fmt::Display), e.g.
+    /// `"pitch 1.07 rad at 12.345 s"`); `null` if it did not.
     pub fell_reason: Option<String>,
     /// The behavior's mode at the end (`stand`, `trot`, `bound_front`, `bound_rear`,
     /// `recover`, `tread_trot`, `exit`, `done`).
-    pub final_mode: String,
+    pub final_mode: Mode,
 }
 
 /// One detection of the observer.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct DetectionRecord {
     /// Board time of the state sample that triggered it, s.
     pub t: f64,
     /// The leg, 0 FL, 1 FR, 2 RL, 3 RR.
     pub leg: u8,
     /// `"stair"`, `"obstacle"` or `"touchdown"`.
-    pub kind: String,
+    pub kind: DetectionKind,
     /// The position residual that triggered it (offline for a stair, online otherwise), rad.
+    #[serde(with = "proprio_bus::finite")]
     pub r_pos: f64,
     /// The velocity residual, rad/s.
+    #[serde(with = "proprio_bus::finite")]
     pub r_vel: f64,
 }
 
+impl From<&Detection> for DetectionRecord {
+    fn from(d: &Detection) -> Self {
+        DetectionRecord::from(&DetectionEntry::from(d))
+    }
+}
+
+impl From<&DetectionEntry> for DetectionRecord {
+    /// One entry of the observer's report.
+    fn from(d: &DetectionEntry) -> Self {
+        Self { t: d.t_s, leg: d.leg, kind: d.kind, r_pos: d.r_pos, r_vel: d.r_vel }
+    }
+}
+
 /// One first contact of a toe, from the simulated world.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct TruthRecord {
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct ContactRecord {
     /// Simulated time, s.
     pub t: f64,
     /// The leg, 0 FL, 1 FR, 2 RL, 3 RR.
     pub leg: u8,
-    /// What the toe touched first: `"riser N"`, `"edge N"` (the nosing of step N),
+    /// What the toe touched first, in words: `"riser N"`, `"edge N"` (the nosing of step N),
     /// `"tread N"`, `"landing"`, `"obstacle K"` (index in the scenario's list) or `"floor"`.
-    pub kind: String,
+    #[serde(with = "in_words")]
+    pub kind: ContactKind,
 }
 
-/// One mode change of the behavior.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct ModeChangeRecord {
-    /// Behavior time, s since its first state sample.
-    pub t: f64,
-    /// Mode names as in [`Outcome::final_mode`].
-    pub from: String,
-    pub to: String,
-    /// Why, in words.
-    pub reason: String,
-    /// The leg whose detection caused it (0–3), `null` if none did.
-    pub leg: Option<u8>,
+impl ContactRecord {
+    /// The record of a truth event, if it is a toe's first contact.
+    pub fn of(e: &TruthEvent) -> Option<Self> {
+        match e.event {
+            Event::ToeFirstContact { leg, kind } => Some(Self { t: e.time_s, leg, kind }),
+            _ => None,
+        }
+    }
+
+    /// A contact with a riser, its nosing or an obstacle (what a detection should follow).
+    fn is_obstruction(&self) -> bool {
+        matches!(self.kind, ContactKind::Riser(_) | ContactKind::Edge(_) | ContactKind::Obstacle(_))
+    }
+}
+
+/// [`ContactKind`] as its words (`riser 3`).
+mod in_words {
+    use proprio_sim::ContactKind;
+    use serde::{de::Error as _, Deserialize, Deserializer, Serializer};
+
+    pub fn serialize<S: Serializer>(k: &ContactKind, s: S) -> Result<S::Ok, S::Error> {
+        s.collect_str(k)
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<ContactKind, D::Error> {
+        String::deserialize(d)?.parse().map_err(D::Error::custom)
+    }
 }
 
 /// Timing of the control loop.
@@ -113,7 +205,7 @@ pub struct LoopStats {
     /// In-process: the compute time of behavior + observer per cycle (wall clock, around the
     /// controller's step). Multi-process: the gateway's state frame in → command frame out.
     /// Microseconds.
-    pub frame_in_to_out_us: Latency,
+    pub frame_in_to_out_us: LatencyStats,
     /// In-process with `--host-stall-rate`: the simulated host stalls (absent otherwise).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub host_stalls: Option<HostStallStats>,
@@ -130,47 +222,28 @@ pub struct HostStallStats {
     pub stalled_cycles: u64,
 }
 
-/// Quantiles of a latency, µs (from a fixed-bin histogram: quantiles are bin edges).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct Latency {
-    pub p50: f64,
-    pub p99: f64,
-    pub p999: f64,
-    pub max: f64,
-    /// Samples.
-    pub count: u64,
-}
-
-impl From<LatencyStats> for Latency {
-    fn from(s: LatencyStats) -> Self {
-        Self { p50: s.p50, p99: s.p99, p999: s.p999, max: s.max, count: s.count }
-    }
-}
-
-impl Latency {
-    /// From a `{p50, p99, p999, max, count}` JSON object (the services' reports).
-    pub fn from_json(v: &Value) -> Self {
-        let f = |k: &str| v[k].as_f64().unwrap_or(f64::NAN);
-        Self {
-            p50: f("p50"),
-            p99: f("p99"),
-            p999: f("p999"),
-            max: f("max"),
-            count: v["count"].as_u64().unwrap_or(0),
-        }
-    }
-}
-
 /// Link counters.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct LinkSummary {
     pub gateway: GatewayCounters,
+    /// The simulated board's counters; `null` without one (`proprio run`).
+    pub board: Option<BoardSummary>,
+}
+
+/// The simulated board's side of the link.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct BoardSummary {
     /// The board's counters as its report writes them (`ticks`, `state_frames`,
     /// `frames_sent`, `frames_dropped`, `frames_corrupted`, `commands_ok`, `watchdog_trips`,
-    /// `watchdog_clears`, `late_ticks`, `rx`, `host_pacing` …; see
-    /// `proprio_fakeboard::BoardCounters`), and from its link counters `max_late_us` and
-    /// `clock_slips`.
-    pub board: Value,
+    /// `watchdog_clears`, `late_ticks`, `rx`, `host_pacing` …).
+    #[serde(flatten)]
+    pub counters: BoardCounters,
+    /// Multi-process: the board's worst lateness of a tick, µs (from its link counters).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_late_us: Option<u64>,
+    /// Multi-process: the times the board fell over 2 ms behind and let its clock slip.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub clock_slips: Option<u64>,
 }
 
 /// The gateway's side of the link.
@@ -193,11 +266,11 @@ pub struct GatewayCounters {
     /// Commands sent as zero PWM because none fresher than the command timeout was on the bus.
     pub commands_zeroed_by_timeout: u64,
     /// Board sends a state → the board reports the command computed from it applied, µs.
-    pub round_trip_us: Latency,
+    pub round_trip_us: LatencyStats,
 }
 
-impl GatewayCounters {
-    pub fn from_health(h: &LinkHealth) -> Self {
+impl From<&LinkHealth> for GatewayCounters {
+    fn from(h: &LinkHealth) -> Self {
         Self {
             frames_ok: h.frames_ok,
             crc_errors: h.crc_errors,
@@ -207,110 +280,26 @@ impl GatewayCounters {
             duplicates: h.duplicates,
             commands_sent: h.commands_sent,
             commands_zeroed_by_timeout: h.commands_zeroed_by_timeout,
-            round_trip_us: h.round_trip_us.into(),
+            round_trip_us: h.round_trip_us,
         }
     }
+}
 
-    /// From the gateway's `--report` JSON.
-    pub fn from_json(v: &Value) -> Self {
-        let u = |k: &str| v[k].as_u64().unwrap_or(0);
+impl From<&GatewayReport> for GatewayCounters {
+    /// The gateway's `--report`.
+    fn from(r: &GatewayReport) -> Self {
         Self {
-            frames_ok: u("frames_ok"),
-            crc_errors: u("crc_errors"),
-            malformed: u("malformed"),
-            resyncs: u("resyncs"),
-            seq_gaps: u("seq_gaps"),
-            duplicates: u("duplicates"),
-            commands_sent: u("commands_sent"),
-            commands_zeroed_by_timeout: u("commands_zeroed_by_timeout"),
-            round_trip_us: Latency::from_json(&v["round_trip_us"]),
+            frames_ok: r.frames_ok,
+            crc_errors: r.crc_errors,
+            malformed: r.malformed,
+            resyncs: r.resyncs,
+            seq_gaps: r.seq_gaps,
+            duplicates: r.duplicates,
+            commands_sent: r.commands_sent,
+            commands_zeroed_by_timeout: r.commands_zeroed_by_timeout,
+            round_trip_us: r.round_trip_us,
         }
     }
-}
-
-/// The name of a detection kind.
-pub fn kind_name(kind: Option<DetectionKind>) -> &'static str {
-    match kind {
-        Some(DetectionKind::None) => "none",
-        Some(DetectionKind::Stair) => "stair",
-        Some(DetectionKind::Obstacle) => "obstacle",
-        Some(DetectionKind::Touchdown) => "touchdown",
-        None => "unknown",
-    }
-}
-
-impl DetectionRecord {
-    pub fn from_detection(d: &Detection) -> Self {
-        Self {
-            t: d.t_s,
-            leg: d.leg,
-            kind: kind_name(d.kind()).into(),
-            r_pos: d.r_pos,
-            r_vel: d.r_vel,
-        }
-    }
-
-    /// From one entry of the observer's `--report` `detections`.
-    pub fn from_json(v: &Value) -> Option<Self> {
-        Some(Self {
-            t: v["t_s"].as_f64()?,
-            leg: u8::try_from(v["leg"].as_u64()?).ok()?,
-            kind: v["kind"].as_str()?.to_owned(),
-            r_pos: v["r_pos"].as_f64().unwrap_or(f64::NAN),
-            r_vel: v["r_vel"].as_f64().unwrap_or(f64::NAN),
-        })
-    }
-}
-
-impl ModeChangeRecord {
-    /// From one entry of the behavior's report (`proprio_behavior::app::mode_change_json`).
-    pub fn from_json(v: &Value) -> Option<Self> {
-        Some(Self {
-            t: v["t"].as_f64()?,
-            from: v["from"].as_str()?.to_owned(),
-            to: v["to"].as_str()?.to_owned(),
-            reason: v["reason"].as_str()?.to_owned(),
-            leg: v["leg"].as_u64().and_then(|l| u8::try_from(l).ok()),
-        })
-    }
-}
-
-/// A terrain feature as the world serialises it (`"Floor"`, `{"Riser": 3}`, …) in words.
-pub fn contact_name(v: &Value) -> String {
-    match v {
-        Value::String(s) => s.to_lowercase(),
-        Value::Object(m) => match m.iter().next() {
-            Some((k, n)) => format!("{} {n}", k.to_lowercase()),
-            None => "unknown".into(),
-        },
-        _ => "unknown".into(),
-    }
-}
-
-/// A truth event as the world serialises it (the board's `--truth-log` lines, or
-/// `serde_json::to_value` of a `TruthEvent`), if it is a toe's first contact.
-pub fn truth_record(v: &Value) -> Option<TruthRecord> {
-    let c = v["event"].get("ToeFirstContact")?;
-    Some(TruthRecord {
-        t: v["time_s"].as_f64()?,
-        leg: u8::try_from(c["leg"].as_u64()?).ok()?,
-        kind: contact_name(&c["kind"]),
-    })
-}
-
-/// A fall as the world serialises it (`{"time_s": t, "reason": {"Pitch": {"pitch": p}}}` or
-/// `{"BodyContact": {"kind": …}}`), in words.
-pub fn fall_reason(v: &Value) -> String {
-    let t = v["time_s"].as_f64().unwrap_or(f64::NAN);
-    let r = &v["reason"];
-    let what = if let Some(p) = r.get("Pitch") {
-        format!("pitch {:.2} rad", p["pitch"].as_f64().unwrap_or(f64::NAN))
-    } else if let Some(b) = r.get("BodyContact") {
-        format!("body touched the {}", contact_name(&b["kind"]))
-    } else {
-        r.to_string()
-    };
-    format!("{what} at {t:.3} s")
 }
 
 /// Leg names for the human summary.
@@ -342,18 +331,13 @@ pub fn human(s: &Summary) -> String {
         },
         o.final_mode
     );
-    let events: Vec<_> = s.detections.iter().filter(|d| d.kind != "touchdown").collect();
+    let events: Vec<_> =
+        s.detections.iter().filter(|d| d.kind != DetectionKind::Touchdown).collect();
     let touchdowns = s.detections.len() - events.len();
     let _ = writeln!(out, "  detections: {} stair/obstacle, {touchdowns} touchdowns", events.len());
     for d in &events {
         // The latest first contact of that leg before the detection, with a riser or obstacle.
-        let hit = s.truth.iter().rfind(|t| {
-            t.leg == d.leg
-                && t.t <= d.t
-                && (t.kind.starts_with("riser")
-                    || t.kind.starts_with("obstacle")
-                    || t.kind.starts_with("edge"))
-        });
+        let hit = s.truth.iter().rfind(|t| t.leg == d.leg && t.t <= d.t && t.is_obstruction());
         let _ = match hit {
             Some(t) => writeln!(
                 out,
@@ -377,7 +361,7 @@ pub fn human(s: &Summary) -> String {
     let firsts: Vec<_> = s
         .truth
         .iter()
-        .filter(|t| t.kind.starts_with("riser") || t.kind.starts_with("obstacle"))
+        .filter(|t| matches!(t.kind, ContactKind::Riser(_) | ContactKind::Obstacle(_)))
         .collect();
     let _ = writeln!(
         out,
@@ -403,14 +387,14 @@ pub fn human(s: &Summary) -> String {
         "  link: {} frames ok, {} CRC errors, {} malformed, {} commands zeroed by timeout",
         g.frames_ok, g.crc_errors, g.malformed, g.commands_zeroed_by_timeout
     );
-    let p = &s.link.board["host_pacing"];
-    if let Some(n) = p["pauses"].as_u64().filter(|&n| n > 0) {
-        let ms = |key: &str| p[key].as_u64().unwrap_or(0) as f64 * 1e-3;
+    let pacing = s.link.board.map(|b| b.counters.host_pacing).filter(|p| p.pauses > 0);
+    if let Some(p) = pacing {
         let _ = write!(
             out,
-            "\n  host pacing: the world waited for the host {n} times, {:.0} ms in all, the longest {:.1} ms",
-            ms("paused_us"),
-            ms("max_pause_us")
+            "\n  host pacing: the world waited for the host {} times, {:.0} ms in all, the longest {:.1} ms",
+            p.pauses,
+            p.paused_us as f64 * 1e-3,
+            p.max_pause_us as f64 * 1e-3
         );
     }
     out
@@ -419,34 +403,62 @@ pub fn human(s: &Summary) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use serde_json::json;
+    use proprio_sim::{Fall, FallReason};
 
     #[test]
     fn truth_events_read_in_words() {
-        let v =
-            json!({"time_s": 2.5, "event": {"ToeFirstContact": {"leg": 1, "kind": {"Riser": 1}}}});
-        assert_eq!(truth_record(&v), Some(TruthRecord { t: 2.5, leg: 1, kind: "riser 1".into() }));
-        let v = json!({"time_s": 9.0, "event": {"ToeFirstContact": {"leg": 3, "kind": "Landing"}}});
-        assert_eq!(truth_record(&v).unwrap().kind, "landing");
-        let v = json!({"time_s": 3.0, "event": {"StairsClimbed": {"tread": 1}}});
-        assert_eq!(truth_record(&v), None);
-        let f = json!({"time_s": 4.25, "reason": {"Pitch": {"pitch": 1.1}}});
-        assert_eq!(fall_reason(&f), "pitch 1.10 rad at 4.250 s");
-        let f = json!({"time_s": 1.0, "reason": {"BodyContact": {"kind": {"Edge": 2}}}});
-        assert_eq!(fall_reason(&f), "body touched the edge 2 at 1.000 s");
+        let e = TruthEvent {
+            time_s: 2.5,
+            event: Event::ToeFirstContact { leg: 1, kind: ContactKind::Riser(1) },
+        };
+        let r = ContactRecord::of(&e).unwrap();
+        assert_eq!(r, ContactRecord { t: 2.5, leg: 1, kind: ContactKind::Riser(1) });
+        let v = serde_json::to_value(r).unwrap();
+        assert_eq!(v, serde_json::json!({"t": 2.5, "leg": 1, "kind": "riser 1"}));
+        assert_eq!(serde_json::from_value::<ContactRecord>(v).unwrap(), r);
+        let e = TruthEvent {
+            time_s: 9.0,
+            event: Event::ToeFirstContact { leg: 3, kind: ContactKind::Landing },
+        };
+        assert_eq!(serde_json::to_value(ContactRecord::of(&e)).unwrap()["kind"], "landing");
+        let e = TruthEvent { time_s: 3.0, event: Event::StairsClimbed { tread: 1 } };
+        assert_eq!(ContactRecord::of(&e), None);
+        let f = Fall { time_s: 4.25, reason: FallReason::Pitch { pitch: 1.1 } };
+        assert_eq!(f.to_string(), "pitch 1.10 rad at 4.250 s");
+        let f =
+            Fall { time_s: 1.0, reason: FallReason::BodyContact { kind: ContactKind::Edge(2) } };
+        assert_eq!(f.to_string(), "body touched the edge 2 at 1.000 s");
     }
 
     #[test]
     fn world_serialisation_matches_what_the_summary_reads() {
-        use proprio_sim::{ContactKind, Event, TruthEvent};
-        let e = TruthEvent {
-            time_s: 1.25,
-            event: Event::ToeFirstContact { leg: 2, kind: ContactKind::Obstacle(0) },
-        };
-        let v = serde_json::to_value(e).unwrap();
+        // A truth-log line, as the board writes it, read back typed.
+        let line = r#"{"time_s":1.25,"event":{"ToeFirstContact":{"leg":2,"kind":{"Obstacle":0}}}}"#;
+        let e: TruthEvent = serde_json::from_str(line).unwrap();
         assert_eq!(
-            truth_record(&v),
-            Some(TruthRecord { t: 1.25, leg: 2, kind: "obstacle 0".into() })
+            ContactRecord::of(&e),
+            Some(ContactRecord { t: 1.25, leg: 2, kind: ContactKind::Obstacle(0) })
         );
+        assert_eq!(serde_json::to_string(&e).unwrap(), line);
+    }
+
+    #[test]
+    fn names_in_summary_json_are_the_documented_strings() {
+        let name = |v: serde_json::Value| v.as_str().unwrap().to_owned();
+        assert_eq!(name(serde_json::to_value(Runner::InProcess).unwrap()), "in-process");
+        assert_eq!(name(serde_json::to_value(Runner::MultiProcess).unwrap()), "multi-process");
+        for (e, text) in [
+            (EndedBy::Duration, "duration"),
+            (EndedBy::Done, "done"),
+            (EndedBy::Fell, "fell"),
+            (EndedBy::Interrupted, "interrupted"),
+        ] {
+            assert_eq!(name(serde_json::to_value(e).unwrap()), text);
+            assert_eq!(e.to_string(), text);
+        }
+        assert_eq!(Runner::InProcess.to_string(), "in-process");
+        let d =
+            DetectionRecord { t: 1.0, leg: 0, kind: DetectionKind::Stair, r_pos: 0.1, r_vel: 0.2 };
+        assert_eq!(serde_json::to_value(d).unwrap()["kind"], "stair");
     }
 }

@@ -5,7 +5,7 @@
 
 use anyhow::{anyhow, bail, Context};
 use std::io::{BufRead, BufReader};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::{Child, ChildStdout, Command, ExitStatus, Stdio};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
@@ -75,6 +75,15 @@ impl Drop for Service {
     fn drop(&mut self) {
         let _ = self.stop(Duration::from_secs(2));
     }
+}
+
+/// The report `who` wrote to `path`, read with the type it was written with: a missing file, a
+/// key renamed, missing or unknown is an error naming the child and the file, never a zero.
+pub fn read_report<T: serde::de::DeserializeOwned>(path: &Path, who: &str) -> anyhow::Result<T> {
+    let text = std::fs::read_to_string(path)
+        .with_context(|| format!("the {who} wrote no report ({})", path.display()))?;
+    serde_json::from_str(&text)
+        .with_context(|| format!("the {who}'s report {} does not read", path.display()))
 }
 
 /// Waits up to `timeout` for a line on `stdout` starting with `prefix` and returns the rest;
