@@ -172,6 +172,40 @@ fn multi_process_run_on_flat_ground_writes_its_summary() {
     assert!(processes_mentioning(&prefix).is_empty(), "{:?}", processes_mentioning(&prefix));
 }
 
+/// A robot that starts pitched beyond what it can hold falls within a tenth of a second: the
+/// board says so on its status channel and the run ends by the fall, long before its seconds.
+#[test]
+fn a_fall_reported_by_the_board_ends_a_multi_process_run() {
+    let _slot = realtime_slot();
+    let dir = TempDir::new("sim-fall");
+    let prefix = unique_prefix("sim-fall");
+    let scenario = dir.path("fall.toml");
+    std::fs::write(&scenario, "[robot]\nstart_z = 0.4\nstart_pitch = 1.0\n").unwrap();
+    let out = sim(
+        &dir.0,
+        &[
+            "--scenario",
+            scenario.to_str().unwrap(),
+            "--seconds",
+            "20",
+            "--prefix",
+            &prefix,
+            "--observer-config",
+            &observer_config(),
+        ],
+    );
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    let s = summary(&dir);
+    assert_eq!(s["runner"], "multi-process");
+    assert_eq!(s["ended_by"], "fell", "{s}");
+    assert_eq!(s["outcome"]["fell"], true, "{s}");
+    let reason = s["outcome"]["fell_reason"].as_str().unwrap();
+    assert!(reason.starts_with("pitch ") && reason.ends_with(" s"), "{reason}");
+    assert!(s["sim_time_s"].as_f64().unwrap() < 5.0, "{s}");
+    assert!(processes_mentioning(&prefix).is_empty(), "{:?}", processes_mentioning(&prefix));
+}
+
 /// How long the behavior process is stopped: well inside the board's 1 s longest hold.
 const STOP: Duration = Duration::from_millis(400);
 

@@ -6,6 +6,8 @@
 //!    `[task]` (climb when absent); build the [`Behavior`](crate::Behavior); open the bus under
 //!    the prefix (subscribers of `state` and `residuals`, publishers of `behavior` and
 //!    `command`); install the SIGINT/SIGTERM flag; reserve the mode-change list of the report;
+//!    trace `behavior ready` and tell a supervisor [`ChildStatus::Ready`]
+//!    (`proprio_bus::status`);
 //! 2. **every state sample** (the gateway's `state` topic wakes the loop, 1 kHz): take the
 //!    newest `residuals` (the observer's, from an earlier state; the last ones seen are kept
 //!    when none is new), run [`Behavior::step`](crate::Behavior::step), publish the
@@ -24,6 +26,7 @@
 use crate::report::{BehaviorReport, ModeChangeRecord};
 use crate::{Behavior, ModeChange, Task};
 use anyhow::Context;
+use proprio_bus::status::{self, ChildStatus};
 use proprio_bus::{
     monotonic_ns, qos, BehaviorStatus, Bus, Command, Mode, Publisher, Residuals, State, Subscriber,
     Topic, Wake,
@@ -144,6 +147,10 @@ pub fn run(args: &BehaviorArgs) -> anyhow::Result<()> {
     let span = info_span!("behavior", prefix = %args.prefix);
     let _enter = span.enter();
     info!(task = ?task, "behavior ready");
+    // The supervisor starts the next process on this, not on the line above.
+    if let Err(e) = status::send(&ChildStatus::Ready) {
+        warn!("{e}");
+    }
 
     let mut lp = Loop {
         behavior: &mut behavior,

@@ -3,7 +3,8 @@
 //!
 //! Lifecycle, all on the calling thread (iceoryx2 ports are not `Send`):
 //! 1. load `robot.toml`, `observer.toml` and `gait.toml` and build the observer (this
-//!    simulates the offline references: tens of ms); open the bus under the prefix;
+//!    simulates the offline references: tens of ms); open the bus under the prefix; trace
+//!    `observer ready` and tell a supervisor [`ChildStatus::Ready`] (`proprio_bus::status`);
 //! 2. every state sample (the gateway's `state` topic wakes the loop, 1 kHz): take the command
 //!    computed from that sample — the one whose `state_seq` matches, waiting for it up to
 //!    `--command-wait-us`, else the newest there is (counted) — and the behavior status that
@@ -36,6 +37,7 @@
 use crate::report::{DetectionEntry, ObserverReport};
 use crate::{Observer, ObserverConfig, SAMPLE_PERIOD_S};
 use anyhow::Context;
+use proprio_bus::status::{self, ChildStatus};
 use proprio_bus::{
     monotonic_ns, qos, BehaviorStatus, Bus, Command, Detection, DetectionKind, GaitId, Publisher,
     Residuals, State, Subscriber, Topic, Wake,
@@ -202,6 +204,10 @@ pub fn run(args: &ObserverArgs) -> anyhow::Result<()> {
         update_every_ms = config.online.update_every_ms,
         "observer ready"
     );
+    // The supervisor starts the next process on this, not on the line above.
+    if let Err(e) = status::send(&ChildStatus::Ready) {
+        warn!("{e}");
+    }
 
     let mut lp = Loop {
         observer: &mut observer,

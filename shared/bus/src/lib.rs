@@ -17,7 +17,8 @@
 //!
 //! Modules: [`payload`] (message types), [`names`] (topics and service names), [`bus`] (the
 //! per-process handle and its settings), [`pubsub`] (the ports), [`clock`] (the shared clock),
-//! [`error`]; and [`finite`] (JSON numbers for the serde derives).
+//! [`error`]; beside the bus, [`status`] (what a child process tells its supervisor: ready, its
+//! pseudo-terminal, a fall) and [`finite`] (JSON numbers for the serde derives).
 
 pub mod bus;
 pub mod clock;
@@ -27,6 +28,7 @@ pub mod names;
 pub mod observer;
 pub mod payload;
 pub mod pubsub;
+pub mod status;
 
 pub use bus::{cleanup_dead_nodes, dead_node_pids, qos, Bus, CleanupReport, Wake};
 pub use clock::monotonic_ns;
@@ -38,6 +40,7 @@ pub use payload::{
     NUM_LEGS, NUM_MOTORS,
 };
 pub use pubsub::{Payload, Publisher, Subscriber};
+pub use status::ChildStatus;
 
 /// The iceoryx2 version the bus is built on, for what it does not wrap (e.g. `WaitSet`), so that
 /// other crates need no dependency of their own that could drift.

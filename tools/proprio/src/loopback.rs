@@ -4,12 +4,13 @@
 //! counters and timing (frame-in → frame-out, round trip) and how well the legs were held.
 
 use crate::hold::HoldSummary;
-use crate::supervise::{expect_line, read_report, Service};
+use crate::supervise::{read_report, start_all, stop_all, Arg, ChildSpec, Output, Readiness};
 use anyhow::{bail, Context};
 use clap::Args;
 use proprio_fakeboard::Report as BoardReport;
 use proprio_gateway::GatewayReport;
 use serde::Serialize;
+use std::io::Read;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
@@ -53,10 +54,6 @@ struct LoopbackOutput {
     board: BoardReport,
 }
 
-fn s(p: &Path) -> String {
-    p.display().to_string()
-}
-
 pub fn run(args: &LoopbackArgs) -> anyhow::Result<()> {
     for (key, rate) in [("--corrupt-rate", args.corrupt_rate), ("--drop-rate", args.drop_rate)] {
         if !(0.0..=1.0).contains(&rate) {
@@ -81,85 +78,83 @@ fn run_in(args: &LoopbackArgs, prefix: &str, dir: &Path) -> anyhow::Result<()> {
         signal_hook::flag::register(sig, Arc::clone(&stop))?;
     }
     let (board_report, gateway_report) = (dir.join("board.json"), dir.join("gateway.json"));
-    let mut board = Service::start(
-        "simulated board",
-        &[
-            "fakeboard".into(),
-            "--robot".into(),
-            s(&args.robot),
-            "--seed".into(),
-            args.seed.to_string(),
-            "--corrupt-rate".into(),
-            args.corrupt_rate.to_string(),
-            "--drop-rate".into(),
-            args.drop_rate.to_string(),
-            "--report".into(),
-            s(&board_report),
-        ],
-    )?;
-    let stdout = board.take_stdout().context("board stdout")?;
-    let (pty, _lines) = expect_line(stdout, "PTY ", Duration::from_secs(10))
-        .context("the simulated board did not start")?;
-    info!(%pty, %prefix, "simulated board up");
-    let mut gateway = Service::start(
+    let board = ChildSpec {
+        ready: Readiness::Pty(Duration::from_secs(10)),
+        ..ChildSpec::new(
+            "simulated board",
+            vec![
+                "fakeboard".into(),
+                "--robot".into(),
+                (&args.robot).into(),
+                "--seed".into(),
+                args.seed.to_string().into(),
+                "--corrupt-rate".into(),
+                args.corrupt_rate.to_string().into(),
+                "--drop-rate".into(),
+                args.drop_rate.to_string().into(),
+                "--report".into(),
+                (&board_report).into(),
+            ],
+        )
+    };
+    let gateway = ChildSpec::new(
         "gateway",
-        &[
+        vec![
             "gateway".into(),
             "--port".into(),
-            pty,
+            Arg::BoardPty,
             "--prefix".into(),
             prefix.into(),
             "--config".into(),
-            s(&args.gateway_config),
+            (&args.gateway_config).into(),
             "--robot".into(),
-            s(&args.robot),
+            (&args.robot).into(),
             "--report".into(),
-            s(&gateway_report),
+            (&gateway_report).into(),
         ],
-    )?;
-    let mut holder = Service::start(
-        "holder",
-        &[
-            "hold".into(),
-            "--prefix".into(),
-            prefix.into(),
-            "--robot".into(),
-            s(&args.robot),
-            "--seconds".into(),
-            args.seconds.to_string(),
-            "--json".into(),
-        ],
-    )?;
-    let holder_out = holder.take_stdout().context("holder stdout")?;
-    let (holder_json, _) = std::thread::scope(|scope| {
-        let reader = scope.spawn(move || {
-            expect_line(holder_out, "", Duration::from_secs_f64(args.seconds + 30.0))
-        });
-        loop {
-            if stop.load(Ordering::Relaxed) {
-                bail!("interrupted");
-            }
-            board.ensure_running()?;
-            gateway.ensure_running()?;
-            if let Some(status) = holder.exited()? {
-                if !status.success() {
-                    bail!("the holder failed ({status})");
-                }
-                break;
-            }
-            std::thread::sleep(Duration::from_millis(20));
-        }
-        reader.join().map_err(|_| anyhow::anyhow!("holder output reader panicked"))?
+    );
+    let holder = ChildSpec {
+        output: Output::CaptureStdout,
+        ..ChildSpec::new(
+            "holder",
+            vec![
+                "hold".into(),
+                "--prefix".into(),
+                prefix.into(),
+                "--robot".into(),
+                (&args.robot).into(),
+                "--seconds".into(),
+                args.seconds.to_string().into(),
+                "--json".into(),
+            ],
+        )
+    };
+    let mut kids = start_all(&[board, gateway, holder], |pty| {
+        info!(%pty, %prefix, "simulated board up");
     })?;
-    let holder: HoldSummary =
-        serde_json::from_str(&holder_json).context("the holder's summary does not read")?;
-    let gw_status = gateway.stop(Duration::from_secs(5))?;
-    let board_status = board.stop(Duration::from_secs(5))?;
-    if !gw_status.success() {
-        bail!("the gateway failed ({gw_status})");
+    let [board, gateway, holder] = kids.as_mut_slice() else { unreachable!("three children") };
+    let mut holder_out = holder.take_stdout().context("holder stdout")?;
+    loop {
+        if stop.load(Ordering::Relaxed) {
+            bail!("interrupted");
+        }
+        board.ensure_running()?;
+        gateway.ensure_running()?;
+        if let Some(status) = holder.exited()? {
+            if !status.success() {
+                bail!("the holder failed ({status})");
+            }
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(20));
     }
-    if !board_status.success() {
-        bail!("the simulated board failed ({board_status})");
+    // Its one line, written at exit, waits in the pipe.
+    let mut text = String::new();
+    holder_out.read_to_string(&mut text).context("cannot read the holder's summary")?;
+    let holder: HoldSummary = serde_json::from_str(text.lines().next().unwrap_or_default())
+        .context("the holder's summary does not read")?;
+    if let Some(e) = stop_all(&mut kids) {
+        return Err(e);
     }
     let out = LoopbackOutput {
         seconds: args.seconds,

@@ -7,18 +7,21 @@
 //! 1. **start-up** (main thread): load the scenario (its seed, duration and stair count),
 //!    make `DIR`, choose a unique iceoryx2 prefix (or `--prefix`), install the SIGINT/SIGTERM
 //!    flag;
-//! 2. **children** (main thread starts them; one pump thread per output pipe): from this same
-//!    executable, in order, each only once the previous one is up — `proprio observer` and
-//!    `proprio behavior` (up when they trace `… ready`: they only wait for states then), then
-//!    `proprio fakeboard --scenario F --seed N --seconds D --truth-log DIR/truth.jsonl
-//!    --pace-prefix P` on a pseudo-terminal (its first stdout line `PTY <path>` says where;
-//!    without `--pace-prefix` under `--no-host-pacing`: the board then does not wait for a
-//!    lagging host, see `proprio_fakeboard::pacing`) and
+//! 2. **children** (main thread starts them, described as data: [`children`]; a thread per
+//!    output pipe and one per status channel): from this same executable, in order, each only
+//!    once the previous one is up — `proprio observer` and `proprio behavior` (up when they
+//!    report [`ChildStatus::Ready`] on their status channel, `proprio_bus::status`: they only
+//!    wait for states then), then `proprio fakeboard --scenario F --seed N --seconds D
+//!    --truth-log DIR/truth.jsonl --pace-prefix P` on a pseudo-terminal (it reports where, as
+//!    [`ChildStatus::Pty`]; without `--pace-prefix` under `--no-host-pacing`: the board then
+//!    does not wait for a lagging host, see `proprio_fakeboard::pacing`) and
 //!    `proprio gateway --port <path>`, all under the prefix and each with
 //!    `--report DIR/<name>.json`. (The board's clock runs from its start with the motors
-//!    unpowered until the gateway links up; starting it last keeps that short.) Every line a child writes is streamed to the terminal
-//!    prefixed with its name (the board's JSON report dump is left out: it is in `board.json`).
-//!    Children get `PR_SET_PDEATHSIG` SIGTERM, so they do not outlive a killed supervisor;
+//!    unpowered until the gateway links up; starting it last keeps that short.) Every line a
+//!    child writes is streamed to the terminal prefixed with its name (the board's JSON report
+//!    dump is left out: it is in `board.json`), for people: nothing is decided from it.
+//!    Children get `PR_SET_PDEATHSIG` SIGTERM, so they do not outlive a killed supervisor
+//!    ([`crate::supervise`]);
 //! 3. **recorder** (its own thread, `proprio-sim-recorder`, with its own bus node, since
 //!    iceoryx2 ports are not `Send`): subscribes to `state`, `command`, `residuals`,
 //!    `behavior` and `link` and pushes every sample into a [`Recorder`] in
@@ -27,13 +30,14 @@
 //!    [`Mode::Done`]. After the children stopped it adds the truth log and finishes the file;
 //! 4. **supervision** (main thread, every 20 ms): reap the children. The run ends when the
 //!    board exits 0 (its `--seconds` of board time — the scenario's `[run] duration_s` or
-//!    `--seconds` — passed), when the behavior reports done, when the board traces a fall
-//!    (its `truth … event=Fell` line), or on Ctrl-C. Any other exit of a child is a failure;
+//!    `--seconds` — passed), when the behavior reports done, when the board reports a fall
+//!    ([`ChildStatus::Fell`]), or on Ctrl-C. Any other exit of a child is a failure;
 //! 5. **stop** (main thread): SIGINT to board, gateway, behavior and observer in that order,
 //!    SIGKILL after a grace period; a child that then exits non-zero is a failure. On any
 //!    failure every child is stopped the same way and `proprio sim` exits non-zero naming the
 //!    failing process;
-//! 6. **summary** (main thread): from the reports and the truth log, [`Summary`] into
+//! 6. **summary** (main thread): from the reports (each read with the type its service wrote
+//!    it with) and the truth log (typed [`TruthEvent`] lines), [`Summary`] into
 //!    `DIR/summary.json` and a short human summary on stdout.
 //!
 //! # In-process (`--in-process`)
@@ -49,11 +53,14 @@ use crate::summary::{
     human, BoardSummary, ContactRecord, DetectionRecord, EndedBy, GatewayCounters, HostStallStats,
     LinkSummary, LoopStats, ModeChangeRecord, Outcome, Runner, Summary,
 };
-use crate::supervise::read_report;
+use crate::supervise::{
+    read_report, start_all, stop_all, Arg, ChildSpec, Output, Readiness, Service,
+};
 use anyhow::{anyhow, bail, Context};
 use clap::Args;
 use proprio_behavior::app::{task_of, trace_change};
 use proprio_behavior::BehaviorReport;
+use proprio_bus::ChildStatus;
 use proprio_bus::{
     qos, BehaviorStatus, Bus, Command, DetectionKind, LinkHealth, Mode, Residuals, State, Topic,
     Wake,
@@ -67,20 +74,14 @@ use proprio_lockstep::{Controller, Harness, HostStalls, Runtime, Stalling};
 use proprio_observer::{ObserverConfig, ObserverReport};
 use proprio_recording::{Overflow, Recorder, RecorderConfig, RecorderStats};
 use proprio_sim::{Fall, Scenario, TruthEvent};
-use std::ffi::OsString;
-use std::io::{BufRead, BufReader, Read, Write};
-use std::os::unix::process::CommandExt;
 use std::path::{Path, PathBuf};
-use std::process::{Child, ExitStatus, Stdio};
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::{mpsc, Arc};
+use std::sync::Arc;
 use std::time::{Duration, Instant};
 use tracing::{info, warn};
 
 /// Compute per cycle beyond which an in-process cycle counts as a missed deadline.
 const DEADLINE_NS: u64 = 1_000_000;
-/// How long a child has to exit after SIGINT before it is killed.
-const GRACE: Duration = Duration::from_secs(5);
 
 /// The services' configuration and bus prefix, shared by `proprio sim` and `proprio run`.
 #[derive(clap::Args, Debug, Clone)]
@@ -474,166 +475,6 @@ fn log_recording(path: &Path, stats: &RecorderStats) {
 // ---------------------------------------------------------------------------------------------
 // Multi-process
 
-/// A child process of the run, stopped (SIGINT, then SIGKILL) when dropped.
-struct Kid {
-    name: &'static str,
-    child: Child,
-    /// The threads streaming its stdout and stderr.
-    pumps: Vec<std::thread::JoinHandle<()>>,
-}
-
-impl Kid {
-    /// Starts `proprio <args…>`; streams its stdout and stderr to ours, each line prefixed with
-    /// `name`. Its lines also go to `lines` (stdout and stderr alike); a stderr line tracing a
-    /// fall sets `fell`.
-    fn start(
-        name: &'static str,
-        args: &[OsString],
-        lines: Option<mpsc::Sender<String>>,
-        fell: Option<Arc<AtomicBool>>,
-        realtime: bool,
-    ) -> anyhow::Result<Self> {
-        let exe = std::env::current_exe().context("cannot find the proprio executable")?;
-        let mut cmd = std::process::Command::new(exe);
-        cmd.args(args).stdin(Stdio::null()).stdout(Stdio::piped()).stderr(Stdio::piped());
-        let priority = realtime.then(|| crate::realtime::priority_of(name));
-        // SAFETY: prctl(2) and sched_setscheduler(2) are async-signal-safe; the closure
-        // allocates nothing and touches no state of the parent. A child is sent SIGTERM when
-        // the supervisor's thread dies.
-        unsafe {
-            cmd.pre_exec(move || {
-                libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM);
-                if let Some(p) = priority {
-                    crate::realtime::request(p);
-                }
-                Ok(())
-            });
-        }
-        let mut child = cmd.spawn().with_context(|| format!("cannot start the {name}"))?;
-        let out = child.stdout.take().context("child stdout")?;
-        let err = child.stderr.take().context("child stderr")?;
-        let pumps = [
-            pump(name, out, lines.clone(), None, false),
-            pump(name, err, lines, fell, name == "board"),
-        ]
-        .into_iter()
-        .flatten()
-        .collect();
-        let rt = crate::realtime::is_realtime(child.id());
-        if realtime && !rt {
-            warn!(
-                name,
-                "no real-time priority (needs CAP_SYS_NICE or `ulimit -r` ≥ {}): its 1 kHz loop \
-                 shares the CPU with everything else",
-                priority.unwrap_or_default()
-            );
-        }
-        info!(name, pid = child.id(), realtime = rt, "started");
-        Ok(Self { name, child, pumps })
-    }
-
-    /// Waits until everything an exited child wrote has been streamed (its last words are
-    /// usually why it exited).
-    fn drain(&mut self) {
-        for pump in self.pumps.drain(..) {
-            let _ = pump.join();
-        }
-    }
-
-    fn exited(&mut self) -> anyhow::Result<Option<ExitStatus>> {
-        self.child.try_wait().with_context(|| format!("cannot wait for the {}", self.name))
-    }
-
-    /// SIGINT, up to `grace` to exit, then SIGKILL; the exit status.
-    fn stop(&mut self, grace: Duration) -> anyhow::Result<ExitStatus> {
-        if let Some(status) = self.exited()? {
-            return Ok(status);
-        }
-        // SAFETY: kill(2) on our own child, not reaped yet: its pid cannot have been reused.
-        unsafe {
-            libc::kill(self.child.id() as i32, libc::SIGINT);
-        }
-        let end = Instant::now() + grace;
-        while Instant::now() < end {
-            if let Some(status) = self.exited()? {
-                return Ok(status);
-            }
-            std::thread::sleep(Duration::from_millis(10));
-        }
-        warn!(name = self.name, "did not stop on SIGINT; killing it");
-        self.child.kill().with_context(|| format!("cannot kill the {}", self.name))?;
-        self.child.wait().with_context(|| format!("cannot wait for the {}", self.name))
-    }
-}
-
-impl Drop for Kid {
-    fn drop(&mut self) {
-        let _ = self.stop(GRACE);
-    }
-}
-
-/// `s` without ANSI escape sequences (the children's tracing is coloured).
-fn strip_ansi(s: &str) -> String {
-    let mut out = String::with_capacity(s.len());
-    let mut chars = s.chars();
-    while let Some(c) = chars.next() {
-        if c == '\u{1b}' {
-            // CSI: ESC [ parameters… final byte in @..~
-            if chars.next() == Some('[') {
-                for c in chars.by_ref() {
-                    if ('@'..='~').contains(&c) {
-                        break;
-                    }
-                }
-            }
-        } else {
-            out.push(c);
-        }
-    }
-    out
-}
-
-/// Whether a line of the board's tracing reports a fall (`… truth … event=Fell …`).
-fn is_fall_line(line: &str) -> bool {
-    let plain = strip_ansi(line);
-    plain.contains(" truth") && plain.contains("event=Fell")
-}
-
-/// A thread copying `from`'s lines to our stderr as `[name] line`.
-fn pump(
-    name: &'static str,
-    from: impl Read + Send + 'static,
-    tx: Option<mpsc::Sender<String>>,
-    fell: Option<Arc<AtomicBool>>,
-    skip_json: bool,
-) -> Option<std::thread::JoinHandle<()>> {
-    let spawned = std::thread::Builder::new().name(format!("pump-{name}")).spawn(move || {
-        for line in BufReader::new(from).lines() {
-            let Ok(line) = line else { break };
-            if let Some(flag) = &fell {
-                if is_fall_line(&line) {
-                    flag.store(true, Ordering::Relaxed);
-                }
-            }
-            // The board dumps its report as pretty JSON at exit; it is in board.json.
-            let json = skip_json && (line.starts_with(['{', '}', ' ']) || line.is_empty());
-            if !json {
-                let _ = writeln!(std::io::stderr().lock(), "[{name}] {line}");
-            }
-            if let Some(tx) = &tx {
-                let _ = tx.send(line);
-            }
-        }
-    });
-    match spawned {
-        Ok(handle) => Some(handle),
-        Err(e) => {
-            warn!(name, "cannot start the output thread: {e}");
-            None
-        }
-    }
-}
-
 /// Flags between the supervisor and the recorder thread.
 #[derive(Default)]
 struct Flags {
@@ -713,8 +554,94 @@ fn read_truth_log(path: &Path) -> anyhow::Result<Vec<TruthEvent>> {
         .collect()
 }
 
-fn os(s: &str) -> OsString {
-    s.into()
+/// The children of a multi-process run, in the order they start: the observer and the behavior
+/// first, each once it reports it is ready (building the observer's references takes a while),
+/// then the simulated board (unless `proprio run` names the real board's port), then the
+/// gateway on the board's pseudo-terminal — so that the board's motors are unpowered only as
+/// long as the gateway takes to link up: the board's clock runs from its start. Each is
+/// `proprio <command> --robot R … --report DIR/<name>.json` under the run's prefix.
+fn children(args: &SimArgs, plan: &Plan, prefix: &str) -> Vec<ChildSpec> {
+    let s = &args.services;
+    let report = |name: &str| Arg::from(plan.out.join(format!("{name}.json")));
+    let child = |name: &'static str, command: &str, extra: Vec<Arg>| {
+        let mut argv: Vec<Arg> = vec![command.into(), "--robot".into(), (&s.robot).into()];
+        argv.extend(extra);
+        argv.extend(["--report".into(), report(name)]);
+        ChildSpec {
+            realtime: (!s.no_realtime).then(|| crate::realtime::priority_of(name)),
+            output: Output::Prefixed { hide_report_dump: false },
+            ..ChildSpec::new(name, argv)
+        }
+    };
+    let mut kids = vec![
+        ChildSpec {
+            ready: Readiness::Ready(Duration::from_secs(60)),
+            ..child(
+                "observer",
+                "observer",
+                vec![
+                    "--prefix".into(),
+                    prefix.into(),
+                    "--config".into(),
+                    (&s.observer_config).into(),
+                    "--gait".into(),
+                    (&s.gait).into(),
+                ],
+            )
+        },
+        ChildSpec {
+            ready: Readiness::Ready(Duration::from_secs(60)),
+            ..child("behavior", "behavior", {
+                let mut v: Vec<Arg> =
+                    vec!["--prefix".into(), prefix.into(), "--gait".into(), (&s.gait).into()];
+                if plan.port.is_none() {
+                    // The scenario's [task]; on a real robot, the climb.
+                    v.extend(["--scenario".into(), (&args.scenario).into()]);
+                }
+                v
+            })
+        },
+    ];
+    let port = match &plan.port {
+        Some(port) => Arg::from(port),
+        None => {
+            let mut board: Vec<Arg> = vec![
+                "--scenario".into(),
+                (&args.scenario).into(),
+                "--seed".into(),
+                plan.seed.to_string().into(),
+                "--seconds".into(),
+                plan.duration_s.to_string().into(),
+                "--truth-log".into(),
+                plan.out.join("truth.jsonl").into(),
+            ];
+            if !args.no_host_pacing {
+                board.extend(["--pace-prefix".into(), prefix.into()]);
+            }
+            kids.push(ChildSpec {
+                ready: Readiness::Pty(Duration::from_secs(15)),
+                // Its JSON report dump at exit is in board.json.
+                output: Output::Prefixed { hide_report_dump: true },
+                exit_ends_run: true,
+                stop_first: true,
+                ..child("board", "fakeboard", board)
+            });
+            Arg::BoardPty
+        }
+    };
+    kids.push(child(
+        "gateway",
+        "gateway",
+        vec![
+            "--port".into(),
+            port,
+            "--prefix".into(),
+            prefix.into(),
+            "--config".into(),
+            (&s.gateway_config).into(),
+        ],
+    ));
+    kids
 }
 
 fn run_processes(args: &SimArgs, plan: &Plan, stop: &AtomicBool) -> anyhow::Result<Summary> {
@@ -730,103 +657,12 @@ fn run_processes(args: &SimArgs, plan: &Plan, stop: &AtomicBool) -> anyhow::Resu
     let out = &plan.out;
     let report = |name: &str| out.join(format!("{name}.json"));
     let truth_log = out.join("truth.jsonl");
-    let fell = Arc::new(AtomicBool::new(false));
     let flags = Arc::new(Flags::default());
-    // `proprio <command> --robot R <extra…> --report DIR/<name>.json`
-    let common = |command: &str, name: &str, extra: &[OsString]| -> Vec<OsString> {
-        let mut v = vec![os(command), os("--robot"), args.services.robot.clone().into()];
-        v.extend_from_slice(extra);
-        v.extend([os("--report"), report(name).into()]);
-        v
-    };
 
-    // Children in the order they start (on an early error, dropping `kids` stops them). The
-    // observer and the behavior first, each once it says it is ready (building the observer's
-    // references takes a while), so that the board's motors are unpowered only as long as the
-    // gateway takes to link up: the board's clock runs from its start.
-    let mut kids: Vec<Kid> = Vec::with_capacity(4);
-    let (tx, rx) = mpsc::channel();
-    kids.push(Kid::start(
-        "observer",
-        &common(
-            "observer",
-            "observer",
-            &[
-                os("--prefix"),
-                os(&prefix),
-                os("--config"),
-                args.services.observer_config.clone().into(),
-                os("--gait"),
-                args.services.gait.clone().into(),
-            ],
-        ),
-        Some(tx),
-        None,
-        !args.services.no_realtime,
-    )?);
-    wait_line(&rx, &mut kids[0], "observer ready", Duration::from_secs(60))?;
-    let mut behavior_args =
-        vec![os("--prefix"), os(&prefix), os("--gait"), args.services.gait.clone().into()];
-    if plan.port.is_none() {
-        // The scenario's [task]; on a real robot, the climb.
-        behavior_args.extend([os("--scenario"), args.scenario.clone().into()]);
-    }
-    let (tx, rx) = mpsc::channel();
-    kids.push(Kid::start(
-        "behavior",
-        &common("behavior", "behavior", &behavior_args),
-        Some(tx),
-        None,
-        !args.services.no_realtime,
-    )?);
-    wait_line(&rx, &mut kids[1], "behavior ready", Duration::from_secs(60))?;
-    let pty = match &plan.port {
-        Some(port) => port.display().to_string(),
-        None => {
-            let mut board_args = vec![
-                os("--scenario"),
-                args.scenario.clone().into(),
-                os("--seed"),
-                os(&plan.seed.to_string()),
-                os("--seconds"),
-                os(&plan.duration_s.to_string()),
-                os("--truth-log"),
-                truth_log.clone().into(),
-            ];
-            if !args.no_host_pacing {
-                board_args.extend([os("--pace-prefix"), os(&prefix)]);
-            }
-            let (tx, rx) = mpsc::channel();
-            kids.push(Kid::start(
-                "board",
-                &common("fakeboard", "board", &board_args),
-                Some(tx),
-                Some(Arc::clone(&fell)),
-                !args.services.no_realtime,
-            )?);
-            let pty = wait_line(&rx, &mut kids[2], "PTY ", Duration::from_secs(15))?;
-            info!(%pty, %prefix, "simulated board up");
-            pty
-        }
-    };
-    kids.push(Kid::start(
-        "gateway",
-        &common(
-            "gateway",
-            "gateway",
-            &[
-                os("--port"),
-                os(&pty),
-                os("--prefix"),
-                os(&prefix),
-                os("--config"),
-                args.services.gateway_config.clone().into(),
-            ],
-        ),
-        None,
-        None,
-        !args.services.no_realtime,
-    )?);
+    // On an early error the children started are stopped.
+    let mut kids = start_all(&children(args, plan, &prefix), |pty| {
+        info!(%pty, %prefix, "simulated board up");
+    })?;
 
     let recorder = {
         let (prefix, flags) = (prefix.clone(), Arc::clone(&flags));
@@ -849,23 +685,10 @@ fn run_processes(args: &SimArgs, plan: &Plan, stop: &AtomicBool) -> anyhow::Resu
             std::time::Instant::now().checked_add(Duration::from_secs_f64(plan.duration_s.min(1e9)))
         })
         .flatten();
-    let supervised = supervise(&mut kids, stop, &fell, &flags, deadline);
+    let supervised = supervise(&mut kids, stop, &flags, deadline);
     // The board first, so that simulated time stops with the run.
-    let mut failure = supervised.as_ref().err().map(|e| anyhow!("{e:#}"));
-    for name in ["board", "gateway", "behavior", "observer"] {
-        let Some(kid) = kids.iter_mut().find(|k| k.name == name) else { continue };
-        let status = kid.stop(GRACE);
-        match status {
-            Ok(s) if s.success() => {}
-            Ok(s) => {
-                failure
-                    .get_or_insert_with(|| anyhow!("the {} failed while stopping ({s})", kid.name));
-            }
-            Err(e) => {
-                failure.get_or_insert(e);
-            }
-        }
-    }
+    let stopped = stop_all(&mut kids);
+    let failure = supervised.as_ref().err().map(|e| anyhow!("{e:#}")).or(stopped);
     flags.quit.store(true, Ordering::Relaxed);
     let recorded = recorder.join().map_err(|_| anyhow!("the recorder thread panicked"))?;
     if let Some(e) = failure {
@@ -879,47 +702,17 @@ fn run_processes(args: &SimArgs, plan: &Plan, stop: &AtomicBool) -> anyhow::Resu
     summarise_processes(args, plan, ended_by, &report, &truth_log)
 }
 
-/// Waits for a line of `kid` containing `marker` (colours aside) and returns what follows it.
-fn wait_line(
-    rx: &mpsc::Receiver<String>,
-    kid: &mut Kid,
-    marker: &str,
-    timeout: Duration,
-) -> anyhow::Result<String> {
-    let end = Instant::now() + timeout;
-    loop {
-        match rx.recv_timeout(Duration::from_millis(50)) {
-            Ok(line) => {
-                let plain = strip_ansi(&line);
-                if let Some(at) = plain.find(marker) {
-                    return Ok(plain[at + marker.len()..].trim().to_owned());
-                }
-            }
-            Err(mpsc::RecvTimeoutError::Timeout) => {}
-            Err(mpsc::RecvTimeoutError::Disconnected) => {
-                let status = kid
-                    .child
-                    .wait()
-                    .with_context(|| format!("cannot wait for the {}", kid.name))?;
-                kid.drain();
-                bail!("the {} exited unexpectedly ({status})", kid.name);
-            }
-        }
-        if let Some(status) = kid.exited()? {
-            kid.drain();
-            bail!("the {} exited unexpectedly ({status})", kid.name);
-        }
-        if Instant::now() > end {
-            bail!("the {} did not say `{marker}` within {timeout:?}", kid.name);
-        }
-    }
+/// Whether `statuses` say the robot fell.
+fn fell(statuses: &[ChildStatus]) -> bool {
+    statuses.iter().any(|s| matches!(s, ChildStatus::Fell { .. }))
 }
 
-/// Reaps the children until the run ends; why it ended, or the failure naming the child.
+/// Reaps the children until the run ends; why it ended, or the failure naming the child. It
+/// decides from exits, the children's statuses ([`ChildStatus::Fell`]), the behavior's mode on
+/// the bus (`flags.done`), the deadline and the signal flag — never from their output.
 fn supervise(
-    kids: &mut [Kid],
+    kids: &mut [Service],
     stop: &AtomicBool,
-    fell: &AtomicBool,
     flags: &Flags,
     deadline: Option<std::time::Instant>,
 ) -> anyhow::Result<EndedBy> {
@@ -930,17 +723,20 @@ fn supervise(
         if deadline.is_some_and(|d| std::time::Instant::now() >= d) {
             return Ok(EndedBy::Duration);
         }
+        let mut fallen = false;
         for kid in kids.iter_mut() {
+            fallen |= fell(&kid.statuses()?);
             if let Some(status) = kid.exited()? {
-                if kid.name == "board" && status.success() {
-                    let fell = fell.load(Ordering::Relaxed);
-                    return Ok(if fell { EndedBy::Fell } else { EndedBy::Duration });
-                }
+                // Everything it said, its statuses included, is in once this returns.
                 kid.drain();
-                bail!("the {} exited unexpectedly ({status})", kid.name);
+                if kid.spec.exit_ends_run && status.success() {
+                    fallen |= fell(&kid.statuses()?);
+                    return Ok(if fallen { EndedBy::Fell } else { EndedBy::Duration });
+                }
+                bail!("the {} exited unexpectedly ({status})", kid.name());
             }
         }
-        if fell.load(Ordering::Relaxed) {
+        if fallen {
             return Ok(EndedBy::Fell);
         }
         if flags.done.load(Ordering::Relaxed) {
@@ -1018,20 +814,7 @@ mod tests {
     }
 
     #[test]
-    fn fall_lines_are_found_through_colours() {
-        let coloured = "\u{1b}[2m2025-01-01T00:00:00Z\u{1b}[0m \u{1b}[32m INFO\u{1b}[0m \
-            \u{1b}[2mproprio_fakeboard::app\u{1b}[0m\u{1b}[2m:\u{1b}[0m truth \
-            \u{1b}[3mt\u{1b}[0m\u{1b}[2m=\u{1b}[0m3.2 \u{1b}[3mevent\u{1b}[0m\u{1b}[2m=\u{1b}[0mFell { reason: Pitch { pitch: 1.1 } }";
-        assert!(is_fall_line(coloured));
-        assert!(!is_fall_line(
-            "INFO proprio_fakeboard::app: truth t=1.0 event=StairsClimbed { tread: 1 }"
-        ));
-        assert!(!is_fall_line("INFO behavior: mode change: event=Fell"));
-    }
-
-    #[test]
     fn a_renamed_or_missing_report_field_is_an_error_naming_the_file() {
-        use crate::supervise::read_report;
         use proprio_bus::LinkHealth;
         let dir = std::env::temp_dir().join(format!("proprio-report-test-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();

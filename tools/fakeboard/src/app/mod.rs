@@ -18,7 +18,9 @@ use std::time::Duration;
 
 use crate::{Board, SentLog, TICK_US};
 use anyhow::{Context, Result};
+use proprio_bus::status::{self, ChildStatus};
 use proprio_config::RobotConfig;
+use proprio_sim::Event;
 use proprio_wire::Kind;
 use tracing::{debug, info, warn};
 
@@ -61,11 +63,13 @@ pub fn run(args: Args) -> Result<()> {
         }
         None => {
             let (link, path) = Link::open_pty()?;
-            // The harness reads this line to find the board: exactly `PTY <path>`, first.
+            // People and tests started by hand read this line to find the board: exactly
+            // `PTY <path>`, first. A supervisor reads the typed status instead.
             let mut out = std::io::stdout().lock();
             writeln!(out, "PTY {path}").context("cannot write the PTY line")?;
             out.flush().context("cannot write the PTY line")?;
             info!(pty = %path, "pseudo-terminal ready");
+            status::send(&ChildStatus::Pty { path })?;
             link
         }
     };
@@ -164,14 +168,22 @@ pub fn run(args: Args) -> Result<()> {
             }
         });
 
-        if let (Some(world), Some(log)) = (board.world(), truth_log.as_mut()) {
+        if let Some(world) = board.world() {
             for e in world.output().events.as_slice() {
-                info!(t = e.time_s, event = ?e.event, "truth");
-                if let Err(err) = serde_json::to_writer(&mut *log, e)
-                    .map_err(std::io::Error::from)
-                    .and_then(|()| log.write_all(b"\n"))
-                {
-                    log_error.get_or_insert(err);
+                if let Some(log) = truth_log.as_mut() {
+                    info!(t = e.time_s, event = ?e.event, "truth");
+                    if let Err(err) = serde_json::to_writer(&mut *log, e)
+                        .map_err(std::io::Error::from)
+                        .and_then(|()| log.write_all(b"\n"))
+                    {
+                        log_error.get_or_insert(err);
+                    }
+                }
+                if let Event::Fell { .. } = e.event {
+                    // The supervisor ends the run on this, not on the trace above.
+                    if let Err(err) = status::send(&ChildStatus::Fell { time_s: e.time_s }) {
+                        warn!("{err}");
+                    }
                 }
             }
         }
