@@ -529,4 +529,35 @@ mod tests {
         let e = Service::start_program(Path::new("/bin/true"), &spec, None).err().unwrap();
         assert!(e.to_string().contains("needs the board's pseudo-terminal"), "{e}");
     }
+
+    #[test]
+    fn a_renamed_or_missing_report_field_is_an_error_naming_the_file() {
+        use proprio_bus::LinkHealth;
+        use proprio_gateway::GatewayReport;
+        let dir = std::env::temp_dir().join(format!("proprio-report-test-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("gateway.json");
+        let good =
+            GatewayReport::new(&LinkHealth { frames_ok: 7, ..LinkHealth::default() }, 0, 0, 0);
+        let text = serde_json::to_string_pretty(&good).unwrap();
+        std::fs::write(&path, &text).unwrap();
+        let back: GatewayReport = read_report(&path, "gateway").unwrap();
+        assert_eq!(back, good);
+        for (bad, field) in [
+            (text.replace("\"commands_zeroed_by_timeout\"", "\"zeroed\""), "zeroed"),
+            (text.replace("\"frames_ok\": 7,", ""), "frames_ok"),
+        ] {
+            std::fs::write(&path, bad).unwrap();
+            let e = format!("{:#}", read_report::<GatewayReport>(&path, "gateway").unwrap_err());
+            assert!(
+                e.contains("the gateway's report") && e.contains(&path.display().to_string()),
+                "{e}"
+            );
+            assert!(e.contains(field), "{e}");
+        }
+        std::fs::remove_file(&path).unwrap();
+        let e = format!("{:#}", read_report::<GatewayReport>(&path, "gateway").unwrap_err());
+        assert!(e.contains("the gateway wrote no report") && e.contains("gateway.json"), "{e}");
+        let _ = std::fs::remove_dir_all(&dir);
+    }
 }

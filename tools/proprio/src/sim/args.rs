@@ -1,0 +1,88 @@
+//! The command lines of `proprio sim` and `proprio run` (their ranges are checked in
+//! [`super::run`] and [`super::run_robot`]).
+
+use clap::Args;
+use std::path::PathBuf;
+
+/// The services' configuration and bus prefix, shared by `proprio sim` and `proprio run`.
+#[derive(clap::Args, Debug, Clone)]
+pub struct ServiceArgs {
+    /// iceoryx2 service prefix of the processes (default: a unique one).
+    #[arg(long)]
+    pub prefix: Option<String>,
+    /// Robot description.
+    #[arg(long, default_value = "config/robot.toml")]
+    pub robot: PathBuf,
+    /// Gaits and the climb's numbers.
+    #[arg(long, default_value = "config/gait.toml")]
+    pub gait: PathBuf,
+    /// Observer settings.
+    #[arg(long, default_value = "config/observer.toml")]
+    pub observer_config: PathBuf,
+    /// Gateway settings.
+    #[arg(long, default_value = "config/gateway.toml")]
+    pub gateway_config: PathBuf,
+    /// Do not ask for real-time (SCHED_FIFO) priority for the board, gateway, behavior and
+    /// observer (see docs/design.md §Lifecycle: without it a busy machine stalls the 1 kHz loop).
+    #[arg(long)]
+    pub no_realtime: bool,
+}
+
+/// `--host-stall-max-ms` unless given, ms.
+pub(super) const HOST_STALL_MAX_MS: u64 = 8;
+
+/// `proprio sim` arguments.
+#[derive(Args, Debug, Clone)]
+pub struct SimArgs {
+    /// The scenario to run.
+    #[arg(long, default_value = "config/scenarios/stairs.toml")]
+    pub scenario: PathBuf,
+    /// Where to write summary.json, recording.mcap and the services' reports (default
+    /// runs/<UTC timestamp>).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Run everything in one thread on the simulated clock (deterministic, faster than real
+    /// time) instead of as processes.
+    #[arg(long)]
+    pub in_process: bool,
+    /// Seed of the world's noise and faults (default: the scenario's [run] seed).
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Simulated seconds to run (default: the scenario's [run] duration_s).
+    #[arg(long)]
+    pub seconds: Option<f64>,
+    /// With --in-process: the probability per ms that the host stalls the controller (it is
+    /// not stepped, and the gateway answers with its last command until that is stale), as a
+    /// busy machine does to the processes. 0 to 0.5.
+    #[arg(long, default_value_t = 0.0)]
+    pub host_stall_rate: f64,
+    /// With --in-process: the longest such stall, ms (each lasts 2 to this, uniformly). 2 to
+    /// 1000.
+    #[arg(long, default_value_t = HOST_STALL_MAX_MS)]
+    pub host_stall_max_ms: u64,
+    /// Multi-process: let the simulated world run on whatever the host's lag. By default the
+    /// simulated board holds its next tick while the host's newest command is more than
+    /// 5 ms behind (up to 1 s), so that a stall of this machine's processes — not the robot's —
+    /// does not topple the robot; `link.board.host_pacing` counts the holds.
+    #[arg(long, conflicts_with = "in_process")]
+    pub no_host_pacing: bool,
+    #[command(flatten)]
+    pub services: ServiceArgs,
+}
+
+/// `proprio run` arguments: the services against a real board.
+#[derive(clap::Args, Debug, Clone)]
+pub struct RunArgs {
+    /// The motor board's serial port.
+    #[arg(long)]
+    pub port: PathBuf,
+    /// Where to write summary.json, recording.mcap and the services' reports (default
+    /// runs/<UTC timestamp>).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Stop after this many seconds (default: until Ctrl-C or the behavior is done).
+    #[arg(long)]
+    pub seconds: Option<f64>,
+    #[command(flatten)]
+    pub services: ServiceArgs,
+}
