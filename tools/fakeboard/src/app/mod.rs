@@ -1,8 +1,13 @@
 //! The imperative shell around [`crate::Board`], run by `proprio-fakeboard` and
 //! `proprio fakeboard`: the serial port or pseudo-terminal, the reader thread, 1 kHz absolute
-//! deadlines, signals, tracing, the sent log and the exit report; with `--pace-prefix`, the
-//! host pacing's bus subscriber and wait after each tick (`app/pacer.rs`; the rule is
-//! [`crate::pacing`]). All behaviour of the board itself lives in the library.
+//! deadlines, signals, tracing, the sent and truth logs, the status channel to a supervisor
+//! (`proprio_bus::status`: the pseudo-terminal, a fall) and the exit report; with
+//! `--pace-prefix`, the host pacing's bus subscriber and wait after each tick (`app/pacer.rs`;
+//! the rule is [`crate::pacing`]). All behaviour of the board itself lives in the library.
+//!
+//! [`run`] reads as the lifecycle: set up (`open_link`, `Logs::create`, `Reader::start`,
+//! `open_pacer`), tick until `--seconds` or a signal (`tick`, then the pacer's hold and
+//! `Deadlines::wait`), and `finish` with the report.
 
 pub mod cli;
 mod clock;
@@ -14,14 +19,16 @@ use std::fs::File;
 use std::io::{BufWriter, Write};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
+use std::thread::JoinHandle;
 use std::time::Duration;
 
-use crate::{Board, SentLog, TICK_US};
+use crate::{Board, BoardConfig, Inbound, PaceRule, Report, SentFrame, SentLog, TICK_US};
 use anyhow::{Context, Result};
+use crossbeam_channel::Receiver;
 use proprio_bus::status::{self, ChildStatus};
 use proprio_config::RobotConfig;
-use proprio_sim::Event;
-use proprio_wire::Kind;
+use proprio_sim::{Event, TruthEvent};
+use proprio_wire::{DecoderStats, Kind};
 use tracing::{debug, info, warn};
 
 pub use cli::Args;
@@ -45,21 +52,57 @@ pub fn run(args: Args) -> Result<()> {
     let config = args.board_config()?;
     let pace = args.pace_rule()?;
     let mut board = Board::new(&robot, &config)?;
+    let stop = stop_on_signals()?;
+    let mut link = open_link(&args)?;
+    let mut logs = Logs::create(&args)?;
+    let reader = Reader::start(&link)?;
+    trace_start(&board, &config, &args);
+    let mut pacer = open_pacer(pace.as_ref())?;
 
+    let ticks = args.ticks();
+    let mut state = TickState::default();
+    let mut deadlines = Deadlines::new();
+    loop {
+        if stop.load(Ordering::Relaxed) {
+            info!("signal received: stopping");
+            break;
+        }
+        if ticks.is_some_and(|n| board.counters().ticks >= n) {
+            break;
+        }
+        tick(&mut board, &reader.rx, &mut link, &mut logs, &mut state);
+        if let Some(p) = pacer.as_mut() {
+            if p.hold(state.state_sent, &stop)? > 0 {
+                // The world was paused: the next tick is a period after the host caught up.
+                deadlines.restart();
+            }
+        }
+        deadlines.wait(&mut board, &mut link)?;
+    }
+    finish(board, link, reader, pacer, logs, &args)
+}
+
+/// The stop flag, raised by SIGINT or SIGTERM; a second signal while the first is being handled
+/// ends the process at once.
+fn stop_on_signals() -> Result<Arc<AtomicBool>> {
     let stop = Arc::new(AtomicBool::new(false));
     for signal in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
-        // A second signal while the first is being handled ends the process at once.
         signal_hook::flag::register_conditional_shutdown(signal, 1, Arc::clone(&stop))
             .context("cannot install the signal handlers")?;
         signal_hook::flag::register(signal, Arc::clone(&stop))
             .context("cannot install the signal handlers")?;
     }
+    Ok(stop)
+}
 
-    let mut link = match &args.port {
+/// The serial device of `--port`, else a new pseudo-terminal: its path is the first stdout
+/// line, `PTY <path>`, and goes to a supervisor as [`ChildStatus::Pty`].
+fn open_link(args: &Args) -> Result<Link> {
+    match &args.port {
         Some(path) => {
             let link = Link::open_device(path, args.baud)?;
             info!(port = %path, baud = args.baud, "serial port open");
-            link
+            Ok(link)
         }
         None => {
             let (link, path) = Link::open_pty()?;
@@ -70,38 +113,120 @@ pub fn run(args: Args) -> Result<()> {
             out.flush().context("cannot write the PTY line")?;
             info!(pty = %path, "pseudo-terminal ready");
             status::send(&ChildStatus::Pty { path })?;
-            link
+            Ok(link)
         }
-    };
-    let mut sent_log = match &args.sent_log {
-        Some(path) => Some(
-            File::create(path)
-                .map(BufWriter::new)
-                .and_then(SentLog::new)
-                .with_context(|| format!("cannot create the sent log {}", path.display()))?,
-        ),
-        None => None,
-    };
+    }
+}
 
-    let mut truth_log = match &args.truth_log {
-        Some(path) => Some(BufWriter::new(
-            File::create(path)
-                .with_context(|| format!("cannot create the truth log {}", path.display()))?,
-        )),
-        None => None,
-    };
+/// The files written as the board runs: the sent log (`--sent-log`) and the truth log
+/// (`--truth-log`). Writing them is best effort — a full disk must not stop the board — and the
+/// first error is kept for the end.
+struct Logs {
+    sent: Option<SentLog<BufWriter<File>>>,
+    truth: Option<BufWriter<File>>,
+    error: Option<std::io::Error>,
+}
 
-    let (tx, rx) = crossbeam_channel::bounded(CHANNEL_CAPACITY);
-    let reader_stop = Arc::new(AtomicBool::new(false));
-    let reader_counters = Arc::new(ReaderCounters::default());
-    let reader = reader::spawn(
-        link.reader(READ_TIMEOUT)?,
-        tx,
-        Arc::clone(&reader_stop),
-        Arc::clone(&reader_counters),
-    )
-    .context("cannot start the reader thread")?;
+impl Logs {
+    fn create(args: &Args) -> Result<Self> {
+        let sent = match &args.sent_log {
+            Some(path) => Some(
+                File::create(path)
+                    .map(BufWriter::new)
+                    .and_then(SentLog::new)
+                    .with_context(|| format!("cannot create the sent log {}", path.display()))?,
+            ),
+            None => None,
+        };
+        let truth = match &args.truth_log {
+            Some(path) => Some(BufWriter::new(
+                File::create(path)
+                    .with_context(|| format!("cannot create the truth log {}", path.display()))?,
+            )),
+            None => None,
+        };
+        Ok(Self { sent, truth, error: None })
+    }
 
+    /// One frame copy the board tried to send; `on_wire` whether the port took it all.
+    fn frame(&mut self, f: &SentFrame, on_wire: bool) {
+        if let Some(log) = self.sent.as_mut() {
+            let mut f = *f;
+            f.dropped |= !on_wire;
+            if let Err(e) = log.record(&f) {
+                self.error.get_or_insert(e);
+            }
+        }
+    }
+
+    /// One truth event, traced and written as a JSON line, when there is a truth log.
+    fn truth(&mut self, e: &TruthEvent) {
+        if let Some(log) = self.truth.as_mut() {
+            info!(t = e.time_s, event = ?e.event, "truth");
+            if let Err(err) = serde_json::to_writer(&mut *log, e)
+                .map_err(std::io::Error::from)
+                .and_then(|()| log.write_all(b"\n"))
+            {
+                self.error.get_or_insert(err);
+            }
+        }
+    }
+
+    /// Flushes both, warning if a write failed.
+    fn finish(self) -> Result<()> {
+        if let Some(mut log) = self.sent {
+            if let Some(e) = self.error {
+                warn!("the sent log is incomplete: {e}");
+            }
+            log.flush().context("cannot write the sent log")?;
+        }
+        if let Some(mut log) = self.truth {
+            log.flush().context("cannot write the truth log")?;
+        }
+        Ok(())
+    }
+}
+
+/// The reader thread (`fakeboard-rx`) and what it shares with the tick loop: the decoded
+/// messages, its stop flag and its counters.
+struct Reader {
+    rx: Receiver<Inbound>,
+    stop: Arc<AtomicBool>,
+    counters: Arc<ReaderCounters>,
+    thread: JoinHandle<DecoderStats>,
+}
+
+impl Reader {
+    fn start(link: &Link) -> Result<Self> {
+        let (tx, rx) = crossbeam_channel::bounded(CHANNEL_CAPACITY);
+        let stop = Arc::new(AtomicBool::new(false));
+        let counters = Arc::new(ReaderCounters::default());
+        let thread =
+            reader::spawn(link.reader(READ_TIMEOUT)?, tx, Arc::clone(&stop), Arc::clone(&counters))
+                .context("cannot start the reader thread")?;
+        Ok(Self { rx, stop, counters, thread })
+    }
+
+    /// Stops the thread and adds its counters to `link`'s; the decoder's final counters, unless
+    /// it panicked.
+    fn stop(self, link: &mut Link) -> Option<DecoderStats> {
+        self.stop.store(true, Ordering::Relaxed);
+        let stats = match self.thread.join() {
+            Ok(stats) => Some(stats),
+            Err(_) => {
+                warn!("the reader thread panicked");
+                None
+            }
+        };
+        let c = &self.counters;
+        link.counters.bytes_read = c.bytes_read.load(Ordering::Relaxed);
+        link.counters.read_errors = c.read_errors.load(Ordering::Relaxed);
+        link.counters.rx_channel_full = c.channel_full.load(Ordering::Relaxed);
+        stats
+    }
+}
+
+fn trace_start(board: &Board, config: &BoardConfig, args: &Args) {
     let truth = board.truth_params();
     info!(
         seed = config.seed,
@@ -114,92 +239,97 @@ pub fn run(args: Args) -> Result<()> {
         seconds = ?args.seconds,
         "fake board started"
     );
+}
 
-    let mut pacer = match &pace {
-        Some((prefix, rule)) => {
-            info!(%prefix, after_ms = rule.after_ticks, max_ms = rule.max_hold_ns / 1_000_000,
-                "host pacing: the world waits for a host lagging further");
-            Some(pacer::HostPacer::open(prefix, *rule)?)
-        }
-        None => None,
-    };
-    // Sequence number of the newest state frame put on the wire, for the pacing.
-    let mut state_sent: Option<u64> = None;
+/// With `--pace-prefix`, the host pacer on the bus.
+fn open_pacer(pace: Option<&(String, PaceRule)>) -> Result<Option<pacer::HostPacer>> {
+    let Some((prefix, rule)) = pace else { return Ok(None) };
+    info!(%prefix, after_ms = rule.after_ticks, max_ms = rule.max_hold_ns / 1_000_000,
+        "host pacing: the world waits for a host lagging further");
+    Ok(Some(pacer::HostPacer::open(prefix, *rule)?))
+}
 
-    let ticks = args.ticks();
-    let mut log_error = None;
-    let mut stalled = false;
-    let mut next = clock::now_ns();
-    loop {
-        if stop.load(Ordering::Relaxed) {
-            info!("signal received: stopping");
-            break;
-        }
-        if ticks.is_some_and(|n| board.counters().ticks >= n) {
-            break;
-        }
-        let tick = board.tick(rx.try_iter());
-        let ev = tick.events;
-        if ev.watchdog_tripped {
-            info!(board_ms = tick.board_time_us / 1000, "watchdog timeout latched: PWM zero");
-        }
-        if ev.watchdog_cleared {
-            info!(board_ms = tick.board_time_us / 1000, "watchdog cleared: re-armed");
-        }
-        if let Some(mismatch) = ev.hello_mismatch {
-            warn!("host Hello refused: {mismatch}");
-        } else if ev.hellos_received > 0 {
-            debug!(count = ev.hellos_received, "host Hello: replying");
-        }
-        if ev.stalled != stalled {
-            stalled = ev.stalled;
-            info!(board_ms = tick.board_time_us / 1000, stalled, "stall injection");
-        }
-        link.send(tick.bytes, tick.frames, |f, on_wire| {
-            if f.kind == Kind::State && on_wire && !f.dropped {
-                state_sent = Some(u64::from(f.seq));
-            }
-            if let Some(log) = sent_log.as_mut() {
-                let mut f = *f;
-                f.dropped |= !on_wire;
-                if let Err(e) = log.record(&f) {
-                    log_error.get_or_insert(e);
-                }
-            }
-        });
+/// What the tick loop remembers from one tick to the next.
+#[derive(Debug, Default)]
+struct TickState {
+    /// Sequence number of the newest state frame put on the wire, for the pacing.
+    state_sent: Option<u64>,
+    /// The stall injection is on.
+    stalled: bool,
+}
 
-        if let Some(world) = board.world() {
-            for e in world.output().events.as_slice() {
-                if let Some(log) = truth_log.as_mut() {
-                    info!(t = e.time_s, event = ?e.event, "truth");
-                    if let Err(err) = serde_json::to_writer(&mut *log, e)
-                        .map_err(std::io::Error::from)
-                        .and_then(|()| log.write_all(b"\n"))
-                    {
-                        log_error.get_or_insert(err);
-                    }
-                }
-                if let Event::Fell { .. } = e.event {
-                    // The supervisor ends the run on this, not on the trace above.
-                    if let Err(err) = status::send(&ChildStatus::Fell { time_s: e.time_s }) {
-                        warn!("{err}");
-                    }
+/// One tick: the board steps on the messages the reader decoded, its events are traced, its
+/// bytes go on the wire (and into the sent log), its world's truth into the truth log, and a
+/// fall to the supervisor.
+fn tick(
+    board: &mut Board,
+    rx: &Receiver<Inbound>,
+    link: &mut Link,
+    logs: &mut Logs,
+    state: &mut TickState,
+) {
+    let tick = board.tick(rx.try_iter());
+    let ev = tick.events;
+    let board_ms = tick.board_time_us / 1000;
+    if ev.watchdog_tripped {
+        info!(board_ms, "watchdog timeout latched: PWM zero");
+    }
+    if ev.watchdog_cleared {
+        info!(board_ms, "watchdog cleared: re-armed");
+    }
+    if let Some(mismatch) = ev.hello_mismatch {
+        warn!("host Hello refused: {mismatch}");
+    } else if ev.hellos_received > 0 {
+        debug!(count = ev.hellos_received, "host Hello: replying");
+    }
+    if ev.stalled != state.stalled {
+        state.stalled = ev.stalled;
+        info!(board_ms, stalled = ev.stalled, "stall injection");
+    }
+    link.send(tick.bytes, tick.frames, |f, on_wire| {
+        if f.kind == Kind::State && on_wire && !f.dropped {
+            state.state_sent = Some(u64::from(f.seq));
+        }
+        logs.frame(f, on_wire);
+    });
+    if let Some(world) = board.world() {
+        for e in world.output().events.as_slice() {
+            logs.truth(e);
+            if let Event::Fell { .. } = e.event {
+                // The supervisor ends the run on this, not on the trace.
+                if let Err(err) = status::send(&ChildStatus::Fell { time_s: e.time_s }) {
+                    warn!("{err}");
                 }
             }
         }
+    }
+}
 
-        if let Some(p) = pacer.as_mut() {
-            if p.hold(state_sent, &stop)? > 0 {
-                // The world was paused: the next tick is a period after the host caught up.
-                next = clock::now_ns();
-            }
-        }
-        next += TICK_NS;
+/// The 1 ms deadlines: absolute, caught up tick after tick while a little behind, let slip
+/// when far behind.
+struct Deadlines {
+    next: u64,
+}
+
+impl Deadlines {
+    fn new() -> Self {
+        Self { next: clock::now_ns() }
+    }
+
+    /// The world was paused: count the next period from now.
+    fn restart(&mut self) {
+        self.next = clock::now_ns();
+    }
+
+    /// Sleeps until the next tick's deadline; a tick that is late is counted in the board's
+    /// and the link's counters.
+    fn wait(&mut self, board: &mut Board, link: &mut Link) -> Result<()> {
+        self.next += TICK_NS;
         let now = clock::now_ns();
-        if now < next {
-            clock::sleep_until(next).context("clock_nanosleep failed")?;
+        if now < self.next {
+            clock::sleep_until(self.next).context("clock_nanosleep failed")?;
         } else {
-            let late = now - next;
+            let late = now - self.next;
             link.counters.max_late_us = link.counters.max_late_us.max(late / 1000);
             // The next tick runs at once; more than a tick behind it counts as late. Catching
             // up back-to-back keeps board time locked to the clock instead of drifting...
@@ -211,41 +341,33 @@ pub fn run(args: Args) -> Result<()> {
             // the watchdog would trip on a silence of board time that the host never caused.
             if late > MAX_CATCH_UP_NS {
                 link.counters.clock_slips += 1;
-                next = now;
+                self.next = now;
             }
         }
+        Ok(())
     }
+}
 
-    reader_stop.store(true, Ordering::Relaxed);
-    let rx_stats = match reader.join() {
-        Ok(stats) => Some(stats),
-        Err(_) => {
-            warn!("the reader thread panicked");
-            None
-        }
-    };
-    let c = &reader_counters;
-    link.counters.bytes_read = c.bytes_read.load(Ordering::Relaxed);
-    link.counters.read_errors = c.read_errors.load(Ordering::Relaxed);
-    link.counters.rx_channel_full = c.channel_full.load(Ordering::Relaxed);
+/// Stops the reader, writes the logs out and the report: dumped on stderr as pretty JSON and
+/// to `--report`.
+fn finish(
+    mut board: Board,
+    mut link: Link,
+    reader: Reader,
+    pacer: Option<pacer::HostPacer>,
+    logs: Logs,
+    args: &Args,
+) -> Result<()> {
+    let rx_stats = reader.stop(&mut link);
     if let Some(p) = &pacer {
         board.note_pacing(p.counters());
     }
-    let mut report = board.report(link.counters);
+    let mut report: Report = board.report(link.counters);
     if let Some(stats) = rx_stats {
         // Includes anything decoded after the last tick.
         report.board.rx = stats.into();
     }
-
-    if let Some(mut log) = sent_log {
-        if let Some(e) = log_error {
-            warn!("the sent log is incomplete: {e}");
-        }
-        log.flush().context("cannot write the sent log")?;
-    }
-    if let Some(mut log) = truth_log {
-        log.flush().context("cannot write the truth log")?;
-    }
+    logs.finish()?;
     let json = serde_json::to_string_pretty(&report)?;
     eprintln!("{json}");
     if let Some(path) = &args.report {
