@@ -2,6 +2,12 @@
 //! both the multi-process and the in-process run, and the short human summary printed at the
 //! end.
 //!
+//! Typed until the JSON edge: the runner, why the run ended, the final mode, detection kinds,
+//! mode changes (the behavior's own [`ModeChangeRecord`]) and contact kinds are enums whose
+//! serde names are the documented strings (docs/outputs.md); the multi-process run fills it
+//! from the services' reports read with their own types, the in-process run from the typed
+//! values themselves.
+//!
 //! Times (`t`) are simulated board time in seconds, except mode changes, which are behavior
 //! time (seconds since the behavior's first state sample: in-process the first state arrives
 //! in the board's first tick, so they agree to a millisecond; multi-process the board ran a
