@@ -3,7 +3,8 @@
 //!
 //! Lifecycle, all on the calling thread (iceoryx2 ports are not `Send`):
 //! 1. load `robot.toml`, `observer.toml` and `gait.toml` and build the observer (this
-//!    simulates the offline references: tens of ms); open the bus under the prefix;
+//!    simulates the offline references: tens of ms); open the bus under the prefix; trace
+//!    `observer ready` and tell a supervisor [`ChildStatus::Ready`] (`proprio_bus::status`);
 //! 2. every state sample (the gateway's `state` topic wakes the loop, 1 kHz): take the command
 //!    computed from that sample — the one whose `state_seq` matches, waiting for it up to
 //!    `--command-wait-us`, else the newest there is (counted) — and the behavior status that
@@ -33,8 +34,10 @@
 //! kept for the report live in a list reserved at start ([`REPORT_DETECTIONS`]; later ones are
 //! counted only).
 
+use crate::report::{DetectionEntry, ObserverReport};
 use crate::{Observer, ObserverConfig, SAMPLE_PERIOD_S};
 use anyhow::Context;
+use proprio_bus::status::{self, ChildStatus};
 use proprio_bus::{
     monotonic_ns, qos, BehaviorStatus, Bus, Command, Detection, DetectionKind, GaitId, Publisher,
     Residuals, State, Subscriber, Topic, Wake,
@@ -43,7 +46,6 @@ use proprio_config::RobotConfig;
 use proprio_gait::GaitConfig;
 use proprio_gateway::latency::Histogram;
 use proprio_wire::Status;
-use serde_json::json;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
@@ -203,6 +205,10 @@ pub fn run(args: &ObserverArgs) -> anyhow::Result<()> {
         update_every_ms = config.online.update_every_ms,
         "observer ready"
     );
+    // The supervisor starts the next process on this, not on the line above.
+    if let Err(e) = status::send(&ChildStatus::Ready) {
+        warn!("{e}");
+    }
 
     let mut lp = Loop {
         observer: &mut observer,
@@ -238,8 +244,8 @@ pub fn run(args: &ObserverArgs) -> anyhow::Result<()> {
         "observer stopped"
     );
     if let Some(path) = &args.report {
-        let json = report_json(&lp, &*lp.observer);
-        std::fs::write(path, serde_json::to_string_pretty(&json)?)
+        let report = report(&lp, &*lp.observer);
+        std::fs::write(path, serde_json::to_string_pretty(&report)?)
             .with_context(|| format!("cannot write the report {}", path.display()))?;
     }
     Ok(())
@@ -374,55 +380,32 @@ impl Loop<'_> {
     }
 }
 
+/// The name of a detection kind, for tracing (`unknown` for a code that is none).
 fn kind_name(kind: Option<DetectionKind>) -> &'static str {
-    match kind {
-        Some(DetectionKind::None) => "none",
-        Some(DetectionKind::Stair) => "stair",
-        Some(DetectionKind::Obstacle) => "obstacle",
-        Some(DetectionKind::Touchdown) => "touchdown",
-        None => "unknown",
-    }
+    kind.map_or("unknown", DetectionKind::name)
 }
 
-fn report_json(lp: &Loop<'_>, observer: &Observer) -> serde_json::Value {
-    let lat = |h: &Histogram| {
-        let s = h.stats();
-        json!({"p50": s.p50, "p99": s.p99, "p999": s.p999, "max": s.max, "count": s.count})
-    };
+fn report(lp: &Loop<'_>, observer: &Observer) -> ObserverReport {
     let n = &lp.n;
-    let detections: Vec<_> = lp
-        .detections
-        .iter()
-        .map(|d| {
-            json!({
-                "t_s": d.t_s,
-                "seq": d.seq,
-                "leg": d.leg,
-                "kind": kind_name(d.kind()),
-                "r_pos": d.r_pos,
-                "r_vel": d.r_vel,
-            })
-        })
-        .collect();
-    json!({
-        "cycles": n.cycles,
-        "sample_period_s": SAMPLE_PERIOD_S,
-        "seq_gaps": n.seq_gaps,
-        "commands_matched": n.commands_matched,
-        "commands_newest": n.commands_newest,
-        "commands_none": n.commands_none,
-        "status_none": n.status_none,
-        "status_unpaired": n.status_unpaired,
-        "board_off": n.board_off,
-        "offline_valid_cycles": n.offline_valid,
-        "online_valid_cycles": n.online_valid,
-        "offline_rebuilds": observer.rebuilds(),
-        "detections_total": n.detections_total,
-        "detections_dropped": observer.dropped_detections(),
-        "detections": detections,
-        "compute_us": lat(&lp.compute),
-        "state_to_residuals_us": lat(&lp.state_to_residuals),
-    })
+    ObserverReport {
+        cycles: n.cycles,
+        sample_period_s: SAMPLE_PERIOD_S,
+        seq_gaps: n.seq_gaps,
+        commands_matched: n.commands_matched,
+        commands_newest: n.commands_newest,
+        commands_none: n.commands_none,
+        status_none: n.status_none,
+        status_unpaired: n.status_unpaired,
+        board_off: n.board_off,
+        offline_valid_cycles: n.offline_valid,
+        online_valid_cycles: n.online_valid,
+        offline_rebuilds: observer.rebuilds(),
+        detections_total: n.detections_total,
+        detections_dropped: observer.dropped_detections(),
+        detections: lp.detections.iter().map(DetectionEntry::from).collect(),
+        compute_us: lp.compute.stats(),
+        state_to_residuals_us: lp.state_to_residuals.stats(),
+    }
 }
 
 #[cfg(test)]

@@ -3,11 +3,15 @@
 //! holds every leg for `--seconds`, then stops them and prints the board's and the gateway's
 //! counters and timing (frame-in → frame-out, round trip) and how well the legs were held.
 
-use crate::supervise::{expect_line, Service};
+use crate::hold::HoldSummary;
+use crate::supervise::{read_report, start_all, stop_all, Arg, ChildSpec, Output, Readiness};
 use anyhow::{bail, Context};
 use clap::Args;
 use proprio_config::cli;
-use serde_json::{json, Value};
+use proprio_fakeboard::Report as BoardReport;
+use proprio_gateway::GatewayReport;
+use serde::Serialize;
+use std::io::Read;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
@@ -39,14 +43,16 @@ pub struct LoopbackArgs {
     pub json: bool,
 }
 
-fn read_json(path: &Path, who: &str) -> anyhow::Result<Value> {
-    let text =
-        std::fs::read_to_string(path).with_context(|| format!("the {who} wrote no report"))?;
-    serde_json::from_str(&text).with_context(|| format!("the {who}'s report is not JSON"))
-}
-
-fn s(p: &Path) -> String {
-    p.display().to_string()
+/// The `--json` output: the run's settings and what the holder, the gateway and the board
+/// reported.
+#[derive(Serialize)]
+struct LoopbackOutput {
+    seconds: f64,
+    corrupt_rate: f64,
+    drop_rate: f64,
+    holder: HoldSummary,
+    gateway: GatewayReport,
+    board: BoardReport,
 }
 
 pub fn run(args: &LoopbackArgs) -> anyhow::Result<()> {
@@ -65,133 +71,131 @@ fn run_in(args: &LoopbackArgs, prefix: &str, dir: &Path) -> anyhow::Result<()> {
         signal_hook::flag::register(sig, Arc::clone(&stop))?;
     }
     let (board_report, gateway_report) = (dir.join("board.json"), dir.join("gateway.json"));
-    let mut board = Service::start(
-        "simulated board",
-        &[
-            "fakeboard".into(),
-            "--robot".into(),
-            s(&args.robot),
-            "--seed".into(),
-            args.seed.to_string(),
-            "--corrupt-rate".into(),
-            args.corrupt_rate.to_string(),
-            "--drop-rate".into(),
-            args.drop_rate.to_string(),
-            "--report".into(),
-            s(&board_report),
-        ],
-    )?;
-    let stdout = board.take_stdout().context("board stdout")?;
-    let (pty, _lines) = expect_line(stdout, "PTY ", Duration::from_secs(10))
-        .context("the simulated board did not start")?;
-    info!(%pty, %prefix, "simulated board up");
-    let mut gateway = Service::start(
+    let board = ChildSpec {
+        ready: Readiness::Pty(Duration::from_secs(10)),
+        ..ChildSpec::new(
+            "simulated board",
+            vec![
+                "fakeboard".into(),
+                "--robot".into(),
+                (&args.robot).into(),
+                "--seed".into(),
+                args.seed.to_string().into(),
+                "--corrupt-rate".into(),
+                args.corrupt_rate.to_string().into(),
+                "--drop-rate".into(),
+                args.drop_rate.to_string().into(),
+                "--report".into(),
+                (&board_report).into(),
+            ],
+        )
+    };
+    let gateway = ChildSpec::new(
         "gateway",
-        &[
+        vec![
             "gateway".into(),
             "--port".into(),
-            pty,
+            Arg::BoardPty,
             "--prefix".into(),
             prefix.into(),
             "--config".into(),
-            s(&args.gateway_config),
+            (&args.gateway_config).into(),
             "--robot".into(),
-            s(&args.robot),
+            (&args.robot).into(),
             "--report".into(),
-            s(&gateway_report),
+            (&gateway_report).into(),
         ],
-    )?;
-    let mut holder = Service::start(
-        "holder",
-        &[
-            "hold".into(),
-            "--prefix".into(),
-            prefix.into(),
-            "--robot".into(),
-            s(&args.robot),
-            "--seconds".into(),
-            args.seconds.to_string(),
-            "--json".into(),
-        ],
-    )?;
-    let holder_out = holder.take_stdout().context("holder stdout")?;
-    let (holder_json, _) = std::thread::scope(|scope| {
-        // `--seconds` is at most `cli::MAX_SECONDS`: this is a `Duration`.
-        let reader = scope.spawn(move || {
-            expect_line(holder_out, "", Duration::from_secs_f64(args.seconds + 30.0))
-        });
-        loop {
-            if stop.load(Ordering::Relaxed) {
-                bail!("interrupted");
-            }
-            board.ensure_running()?;
-            gateway.ensure_running()?;
-            if let Some(status) = holder.exited()? {
-                if !status.success() {
-                    bail!("the holder failed ({status})");
-                }
-                break;
-            }
-            std::thread::sleep(Duration::from_millis(20));
-        }
-        reader.join().map_err(|_| anyhow::anyhow!("holder output reader panicked"))?
+    );
+    let holder = ChildSpec {
+        output: Output::CaptureStdout,
+        ..ChildSpec::new(
+            "holder",
+            vec![
+                "hold".into(),
+                "--prefix".into(),
+                prefix.into(),
+                "--robot".into(),
+                (&args.robot).into(),
+                "--seconds".into(),
+                args.seconds.to_string().into(),
+                "--json".into(),
+            ],
+        )
+    };
+    let mut kids = start_all(&[board, gateway, holder], |pty| {
+        info!(%pty, %prefix, "simulated board up");
     })?;
-    let holder_summary: Value =
-        serde_json::from_str(&holder_json).context("the holder's summary is not JSON")?;
-    let gw_status = gateway.stop(Duration::from_secs(5))?;
-    let board_status = board.stop(Duration::from_secs(5))?;
-    if !gw_status.success() {
-        bail!("the gateway failed ({gw_status})");
+    let [board, gateway, holder] = kids.as_mut_slice() else { unreachable!("three children") };
+    let mut holder_out = holder.take_stdout().context("holder stdout")?;
+    loop {
+        if stop.load(Ordering::Relaxed) {
+            bail!("interrupted");
+        }
+        board.ensure_running()?;
+        gateway.ensure_running()?;
+        if let Some(status) = holder.exited()? {
+            if !status.success() {
+                bail!("the holder failed ({status})");
+            }
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(20));
     }
-    if !board_status.success() {
-        bail!("the simulated board failed ({board_status})");
+    // Its one line, written at exit, waits in the pipe.
+    let mut text = String::new();
+    holder_out.read_to_string(&mut text).context("cannot read the holder's summary")?;
+    let holder: HoldSummary = serde_json::from_str(text.lines().next().unwrap_or_default())
+        .context("the holder's summary does not read")?;
+    if let Some(e) = stop_all(&mut kids) {
+        return Err(e);
     }
-    let out = json!({
-        "seconds": args.seconds,
-        "corrupt_rate": args.corrupt_rate,
-        "drop_rate": args.drop_rate,
-        "holder": holder_summary,
-        "gateway": read_json(&gateway_report, "gateway")?,
-        "board": read_json(&board_report, "simulated board")?,
-    });
+    let out = LoopbackOutput {
+        seconds: args.seconds,
+        corrupt_rate: args.corrupt_rate,
+        drop_rate: args.drop_rate,
+        holder,
+        gateway: read_report(&gateway_report, "gateway")?,
+        board: read_report(&board_report, "simulated board")?,
+    };
     if args.json {
-        println!("{out}");
+        println!("{}", serde_json::to_string(&out)?);
     } else {
-        print_table(&out);
+        print_table(&out)?;
     }
     Ok(())
 }
 
-fn print_table(v: &Value) {
-    let g = &v["gateway"];
-    let b = &v["board"];
-    let h = &v["holder"];
+fn print_table(v: &LoopbackOutput) -> anyhow::Result<()> {
+    let (g, h) = (&v.gateway, &v.holder);
     println!(
         "link self-test: {} s, byte corruption {}, frame drops {}",
-        v["seconds"], v["corrupt_rate"], v["drop_rate"]
+        v.seconds, v.corrupt_rate, v.drop_rate
     );
-    println!("board    {b}");
+    println!("board    {}", serde_json::to_string(&v.board)?);
     println!(
         "gateway  frames ok {}  crc errors {}  malformed {}  resyncs {}  seq gaps {}  commands sent {}  zeroed by timeout {}",
-        g["frames_ok"], g["crc_errors"], g["malformed"], g["resyncs"], g["seq_gaps"], g["commands_sent"], g["commands_zeroed_by_timeout"]
+        g.frames_ok, g.crc_errors, g.malformed, g.resyncs, g.seq_gaps, g.commands_sent, g.commands_zeroed_by_timeout
     );
-    for (name, key) in
-        [("frame-in → frame-out", "frame_in_to_out_us"), ("round trip", "round_trip_us")]
+    for (name, l) in
+        [("frame-in → frame-out", &g.frame_in_to_out_us), ("round trip", &g.round_trip_us)]
     {
-        let l = &g[key];
         println!(
             "{name:<22} p50 {} µs  p99 {} µs  p99.9 {} µs  max {:.1} µs  ({} samples)",
-            l["p50"],
-            l["p99"],
-            l["p999"],
-            l["max"].as_f64().unwrap_or(0.0),
-            l["count"]
+            json_number(l.p50),
+            json_number(l.p99),
+            json_number(l.p999),
+            l.max,
+            l.count
         );
     }
     println!(
         "holder   {} states, final error {:.4} rad, max error after settling {:.4} rad",
-        h["states"],
-        h["final_error_rad"].as_f64().unwrap_or(f64::NAN),
-        h["max_error_after_settle_rad"].as_f64().unwrap_or(f64::NAN)
+        h.states, h.final_error_rad, h.max_error_after_settle_rad
     );
+    Ok(())
+}
+
+/// A number as JSON writes it (`12.0`, `null` for non-finite), as the table always showed it.
+fn json_number(x: f64) -> String {
+    serde_json::to_string(&serde_json::Number::from_f64(x)).unwrap_or_else(|_| "null".into())
 }
