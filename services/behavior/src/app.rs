@@ -189,6 +189,7 @@ pub fn run(args: &BehaviorArgs) -> anyhow::Result<()> {
             mode_changes_total: lp.changes_total,
             mode_changes: lp.changes.iter().map(ModeChangeRecord::from).collect(),
             compute_us: lp.compute.stats(),
+            terrain: lp.behavior.terrain().estimates(),
         };
         std::fs::write(path, serde_json::to_string_pretty(&report)?)
             .with_context(|| format!("cannot write the report {}", path.display()))?;

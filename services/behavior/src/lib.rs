@@ -24,6 +24,9 @@
 //! On the stairs, a standing leg whose toe carries no load reaches deeper ([`footing`]): a foot
 //! on an obstacle holds its side up, and its partner would stand in the air.
 //!
+//! Every cycle also feeds [`proprio_terrain::Terrain`] (leg odometry; each stair detection that
+//! counts as a riser; each bound's landing), the staircase as felt ([`Behavior::terrain`]).
+//!
 //! Open-loop PWM is scaled by `climb.nominal_supply_v` over the measured supply, so that a
 //! sagging battery pushes as hard (the paper's bounds shrank as its battery ran down).
 //!

@@ -9,6 +9,7 @@ use proprio_bus::{
 use proprio_config::RobotConfig;
 use proprio_gait::{ClimbConfig, GaitConfig, GaitError, Leg, RampError, SpeedRamp, Trot};
 use proprio_model::{LegKinematics, LegParams, Vec2};
+use proprio_terrain::{Proprioception, Terrain};
 use proprio_wire::Status;
 
 /// What the behavior is asked to do.
@@ -165,6 +166,13 @@ pub struct Behavior {
     /// Behavior time until which each leg's tread-trot swings go higher (the elevator
     /// reflex), s.
     elevate_until: [f64; 4],
+    /// The staircase as felt so far.
+    terrain: Terrain,
+    /// Each toe's vertical load in the last cycle (level frame), N.
+    load: [f64; 4],
+    /// Which legs were not in an expected flight in the last cycle: the toes on the ground,
+    /// a bound's pushing pair included (what the odometry trusts, when loaded).
+    grounded: [bool; 4],
 }
 
 impl Behavior {
@@ -205,6 +213,9 @@ impl Behavior {
             standing: [false; 4],
             last_t: 0.0,
             elevate_until: [f64::NEG_INFINITY; 4],
+            terrain: Terrain::new(robot.body.hip_x),
+            load: [0.0; 4],
+            grounded: [true; 4],
         })
     }
 
@@ -216,6 +227,11 @@ impl Behavior {
     /// The footing's extra depths.
     pub fn footing(&self) -> &Footing {
         &self.footing
+    }
+
+    /// The staircase as felt so far ([`proprio_terrain`]).
+    pub fn terrain(&self) -> &Terrain {
+        &self.terrain
     }
 
     /// Bound cycles (front and rear) completed.
@@ -247,9 +263,20 @@ impl Behavior {
             let th = Vec2::new(state.theta[2 * l], state.theta[2 * l + 1]);
             leg_to_level(LegKinematics::new(&self.params, th).toe, pitch)
         });
+        self.load = std::array::from_fn(|l| {
+            let f = Vec2::new(residuals.toe_force[2 * l], residuals.toe_force[2 * l + 1]);
+            leg_to_level(f, pitch).y
+        });
+        self.terrain.step(&Proprioception {
+            dt: (t - self.last_t).clamp(0.0, 0.01),
+            toes,
+            pitch,
+            standing: self.grounded,
+            load: self.load,
+        });
         self.transitions(t, pitch, detection, &toes);
         self.update_posture(pitch);
-        self.update_footing(t, pitch, residuals);
+        self.update_footing(t);
 
         self.seq += 1;
         let mut status = BehaviorStatus {
@@ -295,6 +322,7 @@ impl Behavior {
                 }
                 _ => false,
             };
+            self.grounded[l] = status.in_expected_flight[l] == 0;
             let m = 2 * l..2 * l + 2;
             let theta = Vec2::new(state.theta[2 * l], state.theta[2 * l + 1]);
             let dtheta = Vec2::new(state.dtheta[2 * l], state.dtheta[2 * l + 1]);
@@ -328,6 +356,7 @@ impl Behavior {
             Mode::Trot if self.ramp.is_some() => {}
             Mode::Trot => {
                 if let Some((DetectionKind::Stair, leg)) = det {
+                    self.terrain.riser_contact(leg.index(), toes[leg.index()], pitch);
                     if leg.index() < 2 {
                         self.start_bound(t, Pair::Front, ChangeReason::StairContact, Some(leg));
                     }
@@ -347,6 +376,7 @@ impl Behavior {
                     }
                 }
                 if bound.done(gait_t) {
+                    self.terrain.landed(bound.pair == Pair::Front, toes, &self.load, pitch);
                     match bound.pair {
                         Pair::Front => {
                             self.end_bound();
@@ -387,6 +417,7 @@ impl Behavior {
                         self.elevate_until[leg.index()] = t + c.elevator_ms * 1e-3;
                     }
                     Some((DetectionKind::Stair, leg)) if min_done => {
+                        self.terrain.riser_contact(leg.index(), toes[leg.index()], pitch);
                         let pair = if leg.index() < 2 { Pair::Front } else { Pair::Rear };
                         let p = usize::from(pair == Pair::Rear);
                         let window = 1.5 * self.tread.period_s();
@@ -443,17 +474,13 @@ impl Behavior {
     }
 
     /// The footing on the stairs (see [`crate::footing`]) from the momentum observer's toe
-    /// forces (published in the leg frame); off them, back to none.
-    fn update_footing(&mut self, t: f64, pitch: f64, residuals: &Residuals) {
+    /// loads (the momentum observer's, [`Self::load`]); off them, back to none.
+    fn update_footing(&mut self, t: f64) {
         let dt = (t - self.last_t).clamp(0.0, 0.01);
         self.last_t = t;
         let on_stairs = self.on_stairs();
         if on_stairs {
-            let load = std::array::from_fn(|l| {
-                let f = Vec2::new(residuals.toe_force[2 * l], residuals.toe_force[2 * l + 1]);
-                leg_to_level(f, pitch).y
-            });
-            self.footing.step(dt, self.standing, load);
+            self.footing.step(dt, self.standing, self.load);
         } else {
             self.footing.relax(dt);
         }

@@ -1,10 +1,11 @@
 //! The behavior's exit report (`--report FILE`, `behavior.json`): cycles, the final mode, the
-//! mode changes and the compute time. One type, written by the behavior and read back by the
+//! mode changes, the compute time and the staircase as felt. One type, written by the behavior and read back by the
 //! supervisor (`proprio sim`, `proprio run`), whose `summary.json` lists the same
 //! [`ModeChangeRecord`]s; a key renamed or missing is an error when it is read, not a zero.
 
 use crate::{ChangeReason, ModeChange};
 use proprio_bus::{LatencyStats, Mode};
+use proprio_terrain::StepEstimate;
 use serde::{Deserialize, Serialize};
 
 /// The whole of the behavior's report.
@@ -22,6 +23,8 @@ pub struct BehaviorReport {
     pub mode_changes: Vec<ModeChangeRecord>,
     /// Time of one behavior step, µs.
     pub compute_us: LatencyStats,
+    /// The staircase as the legs felt it, step by step ([`proprio_terrain`]).
+    pub terrain: Vec<StepEstimate>,
 }
 
 /// One mode change: `{t, from, to, reason, leg}`, in the behavior's report and in

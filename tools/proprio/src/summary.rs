@@ -17,7 +17,8 @@ use proprio_bus::{Detection, DetectionKind, LatencyStats, LinkHealth, Mode};
 use proprio_fakeboard::BoardCounters;
 use proprio_gateway::GatewayReport;
 use proprio_observer::report::DetectionEntry;
-use proprio_sim::{ContactKind, Event, TruthEvent};
+use proprio_sim::{ContactKind, Event, Scenario, TruthEvent};
+use proprio_terrain::StepEstimate;
 use serde::{Deserialize, Serialize};
 
 pub use proprio_behavior::ModeChangeRecord;
@@ -40,6 +41,9 @@ pub struct Summary {
     pub truth: Vec<ContactRecord>,
     /// Every mode change of the behavior, in order.
     pub mode_changes: Vec<ModeChangeRecord>,
+    /// The staircase as the legs felt it (the behavior's estimate, step by step) and, in
+    /// simulation, the true step and the estimate's error.
+    pub terrain: Vec<TerrainStep>,
     /// Timing of the control loop.
     #[serde(rename = "loop")]
     pub loop_stats: LoopStats,
@@ -124,6 +128,48 @@ pub struct Outcome {
     /// The behavior's mode at the end (`stand`, `trot`, `bound_front`, `bound_rear`,
     /// `recover`, `tread_trot`, `exit`, `done`).
     pub final_mode: Mode,
+}
+
+/// One step of the felt staircase: the behavior's estimate ([`StepEstimate`], m, `null` where
+/// nothing was measured yet) and, on a simulated staircase, the truth and estimate − truth.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct TerrainStep {
+    #[serde(flatten)]
+    pub estimate: StepEstimate,
+    /// The scenario's step, in the estimate's frame (x from the body centre's start).
+    pub true_riser_x: Option<f64>,
+    pub true_rise: Option<f64>,
+    pub true_run: Option<f64>,
+    pub riser_x_error: Option<f64>,
+    pub rise_error: Option<f64>,
+    pub run_error: Option<f64>,
+}
+
+impl TerrainStep {
+    /// The `estimates` set against the staircase of `scenario` (none: no truth).
+    pub fn all(estimates: &[StepEstimate], scenario: &Scenario) -> Vec<TerrainStep> {
+        let stairs = scenario.world.stairs.filter(|s| s.count > 0);
+        estimates
+            .iter()
+            .map(|&e| {
+                let truth = stairs.filter(|s| e.step <= s.count as usize).map(|s| {
+                    let x = s.start_x + (e.step - 1) as f64 * s.run - scenario.robot.start_x;
+                    (x, s.rise, s.run)
+                });
+                let err = |est: Option<f64>, t: Option<f64>| est.zip(t).map(|(a, b)| a - b);
+                let (tx, tr, tn) = (truth.map(|t| t.0), truth.map(|t| t.1), truth.map(|t| t.2));
+                TerrainStep {
+                    estimate: e,
+                    true_riser_x: tx,
+                    true_rise: tr,
+                    true_run: tn,
+                    riser_x_error: err(e.riser_x, tx),
+                    rise_error: err(e.rise, tr),
+                    run_error: err(e.run, tn),
+                }
+            })
+            .collect()
+    }
 }
 
 /// One detection of the observer.

@@ -8,7 +8,7 @@ use super::record::log_recording;
 use super::SimArgs;
 use crate::summary::{
     BoardSummary, ContactRecord, DetectionRecord, EndedBy, GatewayCounters, HostStallStats,
-    LinkSummary, LoopStats, ModeChangeRecord, Runner, Summary,
+    LinkSummary, LoopStats, ModeChangeRecord, Runner, Summary, TerrainStep,
 };
 use anyhow::Context;
 use proprio_behavior::app::{task_of, trace_change};
@@ -161,6 +161,7 @@ pub(super) fn run_in_process(
         detections: rt.detections().iter().map(DetectionRecord::from).collect(),
         truth,
         mode_changes: rt.changes().iter().map(ModeChangeRecord::from).collect(),
+        terrain: TerrainStep::all(&rt.behavior().terrain().estimates(), &plan.scenario),
         loop_stats: LoopStats {
             cycles: t.cycles,
             missed_deadlines: t.missed,

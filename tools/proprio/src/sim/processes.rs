@@ -10,7 +10,7 @@ use super::record::{log_recording, read_truth_log, record, Flags};
 use super::SimArgs;
 use crate::summary::{
     BoardSummary, ContactRecord, DetectionRecord, EndedBy, GatewayCounters, LinkSummary, LoopStats,
-    Runner, Summary,
+    Runner, Summary, TerrainStep,
 };
 use crate::supervise::{read_report, start_all, stop_all, Service};
 use anyhow::{anyhow, bail, Context};
@@ -175,6 +175,7 @@ fn summarise_processes(
         detections: observer.detections.iter().map(DetectionRecord::from).collect(),
         truth,
         mode_changes: behavior.mode_changes,
+        terrain: TerrainStep::all(&behavior.terrain, &plan.scenario),
         loop_stats: LoopStats {
             cycles: behavior.cycles,
             missed_deadlines: missed,

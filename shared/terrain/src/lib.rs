@@ -1,0 +1,352 @@
+//! The staircase as the legs feel it: the riser position and tread height of each step, hence
+//! rise and run, estimated from proprioception alone (encoders through the leg kinematics, the
+//! IMU's pitch, the momentum observer's toe loads), with no camera or map. Beyond the paper,
+//! whose climb replays numbers tuned for one staircase; its premise (I) is that the legs "feel
+//! the object".
+//!
+//! The sagittal model is the simulator's and the behavior's: a rigid body with its hips at
+//! `±hip_x` from its centre, pitch positive nose up, toes given in the *level hip frame* (x
+//! ahead of the hip along the ground, y up, origin on the hip axis).
+//!
+//! Three measurements, each in one place here:
+//! - **Leg odometry** ([`Terrain::step`]): a standing, loaded toe does not move in the world,
+//!   so the body's centre moves by minus the motion of the toe relative to it (the toe in the
+//!   level frame plus its hip's `±hip_x·cos(pitch)`), averaged over the toes
+//!   that stood in this cycle and the last.
+//! - **A riser contact** ([`Terrain::riser_contact`], a stair detection): the toe stopped by the
+//!   riser face; the face stands one toe radius ahead of the toe's centre. A leg feels the
+//!   riser of the step after the one its pair stands on.
+//! - **A landing** ([`Terrain::landed`], a bound's end): the pair's toes stand on the next
+//!   tread. Its height is the body's height, taken from the *other* pair (on ground already
+//!   known: the floor is 0), plus the hip offset `±hip_x·sin(pitch)` and the toe's depth. A
+//!   landing less than [`SAME_LEVEL_M`] above the pair's old tread is a bound that did not
+//!   climb, not a new step.
+//!
+//! Each quantity is the running mean of its measurements ([`Mean`]) with its standard error;
+//! rise is the difference of consecutive tread heights, run of consecutive riser positions.
+//! Nothing allocates after [`Terrain::new`] but [`Terrain::estimates`] (for reports): at most
+//! [`MAX_STEPS`] steps are kept.
+
+use proprio_model::Vec2;
+use serde::{Deserialize, Serialize};
+
+/// Steps remembered (the survey's longest staircase has 12; higher ones are not estimated).
+pub const MAX_STEPS: usize = 32;
+/// The toe's radius, m (the simulated robot's, `contact.toe_radius`): the riser face is this
+/// far ahead of the toe's centre at contact.
+pub const TOE_RADIUS_M: f64 = 0.01;
+/// A landing less than this above the pair's old tread stayed on it, m: well below the lowest
+/// building riser (about 0.10 m), well above one landing's scatter (a centimetre).
+pub const SAME_LEVEL_M: f64 = 0.04;
+/// The spread assumed for a single measurement, m: its uncertainty while it is alone, and the
+/// floor of the sample spread after (a few samples can agree by chance).
+pub const PRIOR_SD_M: f64 = 0.02;
+/// Below this load a standing toe is not trusted, N: a toe meant to stand carries 10–30 N once
+/// on the ground, and a few newtons while it touches down or lifts off.
+pub const MIN_LOAD_N: f64 = 8.0;
+
+/// A running mean and its standard error (Welford's algorithm).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct Mean {
+    /// Measurements so far.
+    pub n: u32,
+    /// Their mean (meaningless while `n == 0`).
+    pub mean: f64,
+    /// Sum of squared deviations from the mean.
+    m2: f64,
+}
+
+impl Mean {
+    /// Adds one measurement.
+    pub fn add(&mut self, x: f64) {
+        self.n += 1;
+        let d = x - self.mean;
+        self.mean += d / f64::from(self.n);
+        self.m2 += d * (x - self.mean);
+    }
+
+    /// The mean, if there is a measurement.
+    pub fn value(&self) -> Option<f64> {
+        (self.n > 0).then_some(self.mean)
+    }
+
+    /// Standard error of the mean, m: [`PRIOR_SD_M`] for one measurement, then the sample's
+    /// spread (at least the prior's) over √n.
+    pub fn sd(&self) -> Option<f64> {
+        match self.n {
+            0 => None,
+            1 => Some(PRIOR_SD_M),
+            n => {
+                let var = self.m2 / f64::from(n - 1);
+                Some(var.sqrt().max(PRIOR_SD_M) / f64::from(n).sqrt())
+            }
+        }
+    }
+}
+
+/// What is known of one step: its riser's position and its tread's height.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct Step {
+    /// World x of the riser face, m from where the body's centre started.
+    pub riser_x: Mean,
+    /// Height of the tread above the floor the robot started on, m.
+    pub tread_z: Mean,
+}
+
+/// One step's estimate in the terms of a staircase, each with its standard error, m; `None`
+/// where nothing was measured.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct StepEstimate {
+    /// Step number, 1 for the first above the floor.
+    pub step: usize,
+    /// Its riser face, m ahead of where the body's centre started.
+    pub riser_x: Option<f64>,
+    pub riser_x_sd: Option<f64>,
+    /// Its tread above the floor, m.
+    pub tread_z: Option<f64>,
+    pub tread_z_sd: Option<f64>,
+    /// This tread above the one below, m.
+    pub rise: Option<f64>,
+    pub rise_sd: Option<f64>,
+    /// From this riser to the next, m (the tread's depth).
+    pub run: Option<f64>,
+    pub run_sd: Option<f64>,
+}
+
+/// One cycle's proprioception.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Proprioception {
+    /// Time since the last cycle, s.
+    pub dt: f64,
+    /// Each toe in the level hip frame (measured, through the kinematics and the IMU), m.
+    pub toes: [Vec2; 4],
+    /// Body pitch, rad, nose up positive.
+    pub pitch: f64,
+    /// Which legs the gait means to stand.
+    pub standing: [bool; 4],
+    /// Each toe's vertical load (level frame, the ground pushing up positive), N.
+    pub load: [f64; 4],
+}
+
+/// The estimator.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Terrain {
+    hip_x: f64,
+    /// Body centre's world x, m.
+    x: f64,
+    /// Each leg's toe x from the body centre in the last cycle, and whether it stood, loaded.
+    last_q: [f64; 4],
+    last_trusted: [bool; 4],
+    /// The step each pair stands on (0: the floor): front, rear.
+    on: [usize; 2],
+    /// `steps[k - 1]` is step k.
+    steps: [Step; MAX_STEPS],
+}
+
+/// 0 for the front pair (legs 0 and 1), 1 for the rear.
+fn pair(leg: usize) -> usize {
+    usize::from(leg >= 2)
+}
+
+impl Terrain {
+    /// An estimator for a body with its hips `hip_x` m ahead of and behind its centre, on the
+    /// floor at x = 0.
+    pub fn new(hip_x: f64) -> Self {
+        Self {
+            hip_x,
+            x: 0.0,
+            last_q: [0.0; 4],
+            last_trusted: [false; 4],
+            on: [0; 2],
+            steps: [Step::default(); MAX_STEPS],
+        }
+    }
+
+    /// The hip of `leg` from the body centre, world frame.
+    fn hip(&self, leg: usize, pitch: f64) -> Vec2 {
+        let s = if leg < 2 { self.hip_x } else { -self.hip_x };
+        Vec2::new(s * pitch.cos(), s * pitch.sin())
+    }
+
+    /// Height of the tread `leg`'s pair stands on, m.
+    fn ground(&self, leg: usize) -> f64 {
+        match self.on[pair(leg)] {
+            0 => 0.0,
+            k => self.steps[k - 1].tread_z.value().unwrap_or(0.0),
+        }
+    }
+
+    /// One cycle of leg odometry.
+    pub fn step(&mut self, p: &Proprioception) {
+        let trusted: [bool; 4] = std::array::from_fn(|l| p.standing[l] && p.load[l] >= MIN_LOAD_N);
+        let (mut dx, mut n) = (0.0, 0u32);
+        // Each toe from the body centre: a pitching body turns its hips about the centre.
+        let q: [f64; 4] = std::array::from_fn(|l| p.toes[l].x + self.hip(l, p.pitch).x);
+        for l in 0..4 {
+            if trusted[l] && self.last_trusted[l] {
+                dx -= q[l] - self.last_q[l];
+                n += 1;
+            }
+        }
+        // With no toe standing (a trot's brief double flight), nothing is added: carrying a
+        // speed through measured 30 % too far on the simulated trot, whose toes keep touching
+        // with a few newtons there.
+        if n > 0 {
+            self.x += dx / f64::from(n);
+        }
+        self.last_q = q;
+        self.last_trusted = trusted;
+    }
+
+    /// World x of `leg`'s toe at `toe` (level frame), m.
+    fn toe_x(&self, leg: usize, toe: Vec2, pitch: f64) -> f64 {
+        self.x + self.hip(leg, pitch).x + toe.x
+    }
+
+    /// A riser contact (stair detection) of `leg`, its toe at `toe` (level frame).
+    pub fn riser_contact(&mut self, leg: usize, toe: Vec2, pitch: f64) {
+        let k = self.on[pair(leg)] + 1;
+        if k <= MAX_STEPS {
+            let x = self.toe_x(leg, toe, pitch) + TOE_RADIUS_M;
+            self.steps[k - 1].riser_x.add(x);
+        }
+    }
+
+    /// The front (`front`) or rear pair ended a bound, the toes at `toes` (level frame) with
+    /// vertical loads `load`, N: the tread its toes stand on is measured against the other
+    /// pair's. Returns the step the pair now stands on.
+    pub fn landed(&mut self, front: bool, toes: &[Vec2; 4], load: &[f64; 4], pitch: f64) -> usize {
+        let p = usize::from(!front);
+        let (legs, others) = if front { ([0, 1], [2, 3]) } else { ([2, 3], [0, 1]) };
+        // The other pair's loaded toes give the body's height (both, if neither is loaded:
+        // the body rests on them whatever the estimate says); the landing pair's toes both
+        // count, the bound having set them down (their load at the end of a settle is often
+        // a few newtons only, the pitched body resting on the other pair).
+        let any_loaded = others.iter().any(|&l| load[l] >= MIN_LOAD_N);
+        let (sum, n) = others
+            .into_iter()
+            .filter(|&l| !any_loaded || load[l] >= MIN_LOAD_N)
+            .map(|l| self.ground(l) - toes[l].y - self.hip(l, pitch).y)
+            .fold((0.0, 0.0), |(s, n), z| (s + z, n + 1.0));
+        let body_z = sum / n;
+        let z = legs.iter().map(|&l| body_z + self.hip(l, pitch).y + toes[l].y).sum::<f64>() / 2.0;
+        let k = self.on[p] + 1;
+        if z - self.ground(legs[0]) < SAME_LEVEL_M || k > MAX_STEPS {
+            return self.on[p];
+        }
+        self.steps[k - 1].tread_z.add(z);
+        self.on[p] = k;
+        k
+    }
+
+    /// The step each pair stands on: front, rear (0 is the floor).
+    pub fn standing_on(&self) -> [usize; 2] {
+        self.on
+    }
+
+    /// The body centre's world x from odometry, m.
+    pub fn body_x(&self) -> f64 {
+        self.x
+    }
+
+    /// Step `k` (1-based) in terms of rise and run, if anything is known of it.
+    pub fn estimate(&self, k: usize) -> Option<StepEstimate> {
+        let s = self.steps.get(k.checked_sub(1)?)?;
+        if s.riser_x.n == 0 && s.tread_z.n == 0 {
+            return None;
+        }
+        let both = |a: &Mean, b: Option<&Mean>, f: fn(f64, f64) -> f64| match b {
+            Some(b) => a.value().zip(b.value()).map(|(x, y)| (f(x, y), a.sd(), b.sd())),
+            None => None,
+        };
+        let floor = Mean { n: 1, mean: 0.0, m2: 0.0 };
+        let below = if k == 1 { Some(&floor) } else { Some(&self.steps[k - 2].tread_z) };
+        let rise = both(&s.tread_z, below, |z, zb| z - zb);
+        // The floor's height is known exactly: only this tread's error counts for step 1.
+        let rise_sd =
+            rise.and_then(|(_, a, b)| if k == 1 { a } else { a.zip(b).map(|(a, b)| a.hypot(b)) });
+        let run = both(&s.riser_x, self.steps.get(k).map(|n| &n.riser_x), |x, xn| xn - x);
+        Some(StepEstimate {
+            step: k,
+            riser_x: s.riser_x.value(),
+            riser_x_sd: s.riser_x.sd(),
+            tread_z: s.tread_z.value(),
+            tread_z_sd: s.tread_z.sd(),
+            rise: rise.map(|r| r.0),
+            rise_sd,
+            run: run.map(|r| r.0),
+            run_sd: run.and_then(|(_, a, b)| a.zip(b).map(|(a, b)| a.hypot(b))),
+        })
+    }
+
+    /// Every step something is known of, lowest first (for reports; allocates).
+    pub fn estimates(&self) -> Vec<StepEstimate> {
+        (1..=MAX_STEPS).map_while(|k| self.estimate(k)).collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn means_and_their_errors() {
+        let mut m = Mean::default();
+        assert_eq!(m.value(), None);
+        assert_eq!(m.sd(), None);
+        m.add(1.0);
+        assert_eq!(m.sd(), Some(PRIOR_SD_M));
+        m.add(3.0);
+        assert_eq!(m.value(), Some(2.0));
+        // Sample sd √2, over √2.
+        assert!((m.sd().unwrap() - 1.0).abs() < 1e-12);
+    }
+
+    /// A body walking at 0.3 m/s on toes that stand still in the world.
+    #[test]
+    fn odometry_follows_standing_toes_and_landings_measure_treads() {
+        let hip_x = 0.21;
+        let mut t = Terrain::new(hip_x);
+        let dt = 1e-3;
+        let walk = |t: &mut Terrain, from: f64, load: [f64; 4]| {
+            for i in 1..=1000 {
+                let x = from + 0.3 * dt * f64::from(i);
+                let toes = [Vec2::new(0.1 - x, -0.22); 4];
+                let p = Proprioception { dt, toes, pitch: 0.0, standing: [true; 4], load };
+                t.step(&p);
+            }
+        };
+        walk(&mut t, 0.0, [20.0; 4]);
+        // The first cycle has no last toe: 999 cycles of motion.
+        assert!((t.body_x() - 0.2997).abs() < 1e-9, "{}", t.body_x());
+        // Unloaded toes count for nothing.
+        walk(&mut t, 0.3, [0.0; 4]);
+        assert!((t.body_x() - 0.2997).abs() < 1e-9, "{}", t.body_x());
+        // A front toe stopped 0.05 ahead of its hip: the riser is there plus the toe radius.
+        t.riser_contact(0, Vec2::new(0.05, -0.15), 0.0);
+        let e = t.estimate(1).unwrap();
+        let riser = t.body_x() + hip_x + 0.05 + TOE_RADIUS_M;
+        assert!((e.riser_x.unwrap() - riser).abs() < 1e-9);
+        assert_eq!((e.rise, e.run), (None, None));
+        // The front pair lands 0.15 up, the body pitched so that the front hips are higher,
+        // the rear toes 0.22 below their hips on the floor.
+        let pitch = (0.15f64 / (2.0 * hip_x)).asin();
+        let front_hip_z = 0.22 + 2.0 * hip_x * pitch.sin();
+        let front = Vec2::new(0.1, 0.15 - front_hip_z);
+        let toes = [front, front, Vec2::new(0.1, -0.22), Vec2::new(0.1, -0.22)];
+        assert_eq!(t.landed(true, &toes, &[20.0; 4], pitch), 1);
+        let e = t.estimate(1).unwrap();
+        assert!((e.rise.unwrap() - 0.15).abs() < 1e-9, "{e:?}");
+        assert_eq!(e.rise_sd, Some(PRIOR_SD_M));
+        // The same landing again stays on that tread, and a rear landing on the floor is none.
+        assert_eq!(t.landed(true, &toes, &[0.0; 4], pitch), 1);
+        assert_eq!(t.landed(false, &toes, &[20.0; 4], pitch), 0);
+        assert_eq!(t.standing_on(), [1, 0]);
+        // The next riser 0.26 further gives the first step's run.
+        t.x += 0.26;
+        t.riser_contact(1, Vec2::new(0.05, -0.15), 0.0);
+        let e = t.estimate(1).unwrap();
+        assert!((e.run.unwrap() - 0.26).abs() < 1e-9, "{e:?}");
+        assert_eq!(t.estimates().len(), 2);
+    }
+}

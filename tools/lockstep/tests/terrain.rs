@@ -1,0 +1,61 @@
+//! The staircase as the legs feel it (`proprio_terrain`, through the behavior), against the
+//! simulated staircase on three stair sizes: the first two steps' rise within 2.5 cm and run
+//! within 4 cm (measured on the default gait: rise within 2.1 cm, run within 3.0 cm;
+//! docs/climb.md §The staircase as felt).
+
+use proprio_behavior::Task;
+use proprio_bus::Mode;
+use proprio_config::RobotConfig;
+use proprio_gateway::Limits;
+use proprio_lockstep::{Harness, Runtime};
+use proprio_sim::Scenario;
+use std::path::PathBuf;
+
+fn config(name: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../config").join(name)
+}
+
+/// Climbs `stairs.toml` with its staircase resized to `rise` × `run`, until done, a fall or
+/// 60 s.
+fn climb(rise: f64, run: f64) -> Harness<Runtime> {
+    let robot: RobotConfig = proprio_config::load(config("robot.toml")).unwrap();
+    let mut scenario = Scenario::load(config("scenarios/stairs.toml")).unwrap();
+    let stairs = scenario.world.stairs.as_mut().expect("stairs.toml has stairs");
+    (stairs.rise, stairs.run) = (rise, run);
+    let runtime = Runtime::new(
+        &robot,
+        &proprio_config::load(config("observer.toml")).unwrap(),
+        &proprio_config::load(config("gait.toml")).unwrap(),
+        Task::Climb,
+    )
+    .unwrap();
+    let limits = Limits::for_robot(&robot, 5.0, 30.0);
+    let mut h = Harness::new(&robot, &scenario, None, limits, runtime).unwrap();
+    for _ in 0..60_000 {
+        h.step();
+        if h.world().fell().is_some() || h.controller().behavior().mode() == Mode::Done {
+            break;
+        }
+    }
+    h
+}
+
+#[test]
+fn rise_and_run_of_the_first_two_steps_are_felt_within_centimetres() {
+    for (rise, run) in [(0.10, 0.22), (0.13, 0.25), (0.15, 0.26)] {
+        let h = climb(rise, run);
+        assert!(h.world().fell().is_none(), "{rise} × {run}: fell {:?}", h.world().fell());
+        let terrain = h.controller().behavior().terrain();
+        // Both pairs climbed every step and said so.
+        assert_eq!(terrain.standing_on(), [10, 10], "{rise} × {run}");
+        for k in 1..=2 {
+            let e = terrain.estimate(k).unwrap();
+            let (r, n) = (e.rise.unwrap(), e.run.unwrap());
+            assert!((r - rise).abs() <= 0.025, "{rise} × {run}, step {k}: rise {r}");
+            assert!((n - run).abs() <= 0.04, "{rise} × {run}, step {k}: run {n}");
+            // Each riser was felt by both pairs, each tread stood on by both.
+            assert!(e.riser_x_sd.unwrap() < proprio_terrain::PRIOR_SD_M, "{e:?}");
+            assert!(e.tread_z_sd.unwrap() < proprio_terrain::PRIOR_SD_M, "{e:?}");
+        }
+    }
+}
