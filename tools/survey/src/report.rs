@@ -32,6 +32,41 @@ pub struct Spread {
     pub p95_ms: Option<f64>,
 }
 
+/// How far estimates are off, m: median and 95th percentile of |estimate − truth|, and the
+/// share within 1 cm (the goal for the first two steps).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct ErrorSpread {
+    pub count: usize,
+    pub median_abs_m: Option<f64>,
+    pub p95_abs_m: Option<f64>,
+    pub within_1cm: Ratio,
+}
+
+impl ErrorSpread {
+    fn of(errors: impl Iterator<Item = f64>) -> Self {
+        let mut v: Vec<f64> = errors.map(f64::abs).collect();
+        v.sort_by(f64::total_cmp);
+        let within = v.iter().filter(|e| **e <= 0.01).count() as u32;
+        Self {
+            count: v.len(),
+            median_abs_m: percentile(&v, 0.5),
+            p95_abs_m: percentile(&v, 0.95),
+            within_1cm: Ratio::new(within, v.len() as u32),
+        }
+    }
+
+    fn text(&self) -> String {
+        let cm = |v: Option<f64>| v.map_or("–".into(), |v| format!("{:.1} cm", 100.0 * v));
+        format!(
+            "{} | {} | {} | {}",
+            self.count,
+            cm(self.median_abs_m),
+            cm(self.p95_abs_m),
+            self.within_1cm.text()
+        )
+    }
+}
+
 /// Fraction `hits / of` with both counts.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Ratio {
@@ -79,6 +114,10 @@ pub struct Totals {
     pub obstacle_precision: Ratio,
     pub stair_recall: Ratio,
     pub obstacle_recall: Ratio,
+    /// The felt staircase's error on the first two steps of every stair case that measured
+    /// them, m: rise and run.
+    pub rise_error: ErrorSpread,
+    pub run_error: ErrorSpread,
     /// Simulated and wall time summed over the cases, s, and the throughput per core they
     /// give (each case runs on one core).
     pub sim_s: f64,
@@ -192,6 +231,7 @@ impl Totals {
                 ran.iter().flat_map(|r| &r.missed).filter(|c| feature(&c.feature)).count() as u32;
             Ratio::new(hit, hit + missed)
         };
+        let first_two = || stairs.iter().flat_map(|r| &r.terrain).filter(|e| e.step <= 2);
         let sim_s: f64 = ran.iter().map(|r| r.timing.sim_s).sum();
         let wall_s: f64 = rows.iter().map(|r| r.timing.wall_s).sum();
         let mut commits: Vec<String> = rows.iter().map(|r| r.commit.clone()).collect();
@@ -213,6 +253,8 @@ impl Totals {
             obstacle_precision: precision(DetectedAs::Obstacle),
             stair_recall: recall(is_stair),
             obstacle_recall: recall(is_obstacle),
+            rise_error: ErrorSpread::of(first_two().filter_map(|e| e.rise)),
+            run_error: ErrorSpread::of(first_two().filter_map(|e| e.run)),
             sim_s,
             wall_s,
             cases_per_min_per_core: if wall_s > 0.0 {
@@ -345,6 +387,13 @@ pub fn markdown(t: &Totals, command: &str) -> String {
         "Flat floor: {} cases, {} false stair detections, {} falls.\n",
         t.flat_cases, t.flat_false_stairs, t.flat_fell
     );
+    let _ = writeln!(s, "## The staircase as felt (first two steps)\n");
+    let _ = writeln!(
+        s,
+        "| | estimates | median error | p95 error | within 1 cm |\n|---|---|---|---|---|"
+    );
+    let _ = writeln!(s, "| rise | {} |", t.rise_error.text());
+    let _ = writeln!(s, "| run | {} |\n", t.run_error.text());
     let _ = writeln!(s, "## Throughput\n");
     let _ = writeln!(
         s,
@@ -400,4 +449,20 @@ pub fn figures(t: &Totals, rows: &[&Row], dir: &Path) -> Result<(), PlotError> {
     bars = bars.bar("stuck", f64::from(t.stuck));
     bars.write(dir, "failures")?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn error_spread_takes_magnitudes_and_counts_the_centimetre() {
+        let e = ErrorSpread::of([0.004, -0.02, -0.009, 0.0101].into_iter());
+        assert_eq!(e.count, 4);
+        assert_eq!(e.within_1cm, Ratio::new(2, 4));
+        assert_eq!(e.p95_abs_m, Some(0.02));
+        assert!(e.median_abs_m.is_some_and(|m| (0.009..=0.0101).contains(&m)));
+        let none = ErrorSpread::of(std::iter::empty());
+        assert_eq!((none.count, none.median_abs_m), (0, None));
+    }
 }

@@ -20,6 +20,15 @@ pub struct Timing {
     pub wall_s: f64,
 }
 
+/// One step of the felt staircase against the true one: estimate − truth, m, `None` where
+/// the behavior measured nothing of it (`proprio_terrain`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct TerrainError {
+    pub step: usize,
+    pub rise: Option<f64>,
+    pub run: Option<f64>,
+}
+
 /// One case's result.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Row {
@@ -44,6 +53,10 @@ pub struct Row {
     /// Contacts with a stair or obstacle that no detection followed.
     pub missed: Vec<Contact>,
     pub timing: Timing,
+    /// The staircase as the behavior felt it, against the case's: one entry per step it
+    /// measured something of (empty on the flat floor).
+    #[serde(default)]
+    pub terrain: Vec<TerrainError>,
     /// The project's version and commit that produced the row.
     pub version: String,
     pub commit: String,
@@ -69,6 +82,7 @@ impl Row {
             detections: Vec::new(),
             missed: Vec::new(),
             timing: Timing { sim_s: 0.0, wall_s },
+            terrain: Vec::new(),
             version: env!("CARGO_PKG_VERSION").into(),
             commit: env!("PROPRIO_COMMIT").into(),
             error: Some(error),

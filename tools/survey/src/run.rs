@@ -3,7 +3,7 @@
 //! runs them, scored against the world's truth into a [`Row`].
 
 use crate::case::{Case, CaseKind};
-use crate::row::{Row, Timing};
+use crate::row::{Row, TerrainError, Timing};
 use crate::score::{self, Outcome};
 use proprio_behavior::app::mode_name;
 use proprio_behavior::Task;
@@ -13,6 +13,8 @@ use proprio_gait::GaitConfig;
 use proprio_gateway::Limits;
 use proprio_lockstep::{Harness, Runtime};
 use proprio_observer::ObserverConfig;
+use proprio_sim::StairsSpec;
+use proprio_terrain::Terrain;
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
@@ -99,8 +101,24 @@ fn simulate(setup: &Setup, case: &Case, stop: &AtomicBool) -> Result<Option<Row>
         detections,
         missed,
         timing: Timing { sim_s: world.time_s(), wall_s: 0.0 },
+        terrain: terrain_errors(rt.behavior().terrain(), scenario.world.stairs),
         version: env!("CARGO_PKG_VERSION").into(),
         commit: env!("PROPRIO_COMMIT").into(),
         error: None,
     }))
+}
+
+/// The felt staircase against `stairs`: each step's rise and run error, m.
+fn terrain_errors(terrain: &Terrain, stairs: Option<StairsSpec>) -> Vec<TerrainError> {
+    let Some(stairs) = stairs else { return Vec::new() };
+    terrain
+        .estimates()
+        .iter()
+        .filter(|e| e.step <= stairs.count as usize)
+        .map(|e| TerrainError {
+            step: e.step,
+            rise: e.rise.map(|r| r - stairs.rise),
+            run: e.run.map(|r| r - stairs.run),
+        })
+        .collect()
 }
