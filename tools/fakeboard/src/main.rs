@@ -8,6 +8,9 @@ use tracing_subscriber::EnvFilter;
 
 fn main() -> ExitCode {
     tracing_subscriber::fmt()
+        // Output to a closed terminal is best effort: by default a failed write is reported with
+        // `eprintln!`, which panics when stderr is the closed pipe of a killed supervisor.
+        .log_internal_errors(false)
         .with_writer(std::io::stderr)
         // Colour only for a person at a terminal, not in a harness's captured log.
         .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))

@@ -13,6 +13,7 @@ use proprio_config::{cli, RobotConfig};
 use proprio_model::motor::{pd, PdGains};
 use proprio_model::{inverse_kinematics, Vec2};
 use proprio_wire::Status;
+use std::io::Write;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
@@ -119,7 +120,9 @@ pub fn run(args: &HoldArgs) -> anyhow::Result<()> {
     }
     info!(states = sum.states, final_error_rad = sum.final_error_rad, "holder stopped");
     if args.json {
-        println!("{}", serde_json::to_string(&sum)?);
+        // Returned, not `println!`'s panic, when stdout is gone.
+        writeln!(std::io::stdout().lock(), "{}", serde_json::to_string(&sum)?)
+            .map_err(|e| anyhow::anyhow!("cannot write the summary: {e}"))?;
     }
     Ok(())
 }

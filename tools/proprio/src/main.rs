@@ -34,6 +34,7 @@ mod sysid_cmd;
 mod trot;
 
 use clap::{Parser, Subcommand};
+use std::io::Write;
 use std::process::ExitCode;
 
 #[derive(Parser)]
@@ -95,6 +96,9 @@ enum ModelCommand {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     tracing_subscriber::fmt()
+        // Output to a closed terminal is best effort: by default a failed write is reported with
+        // `eprintln!`, which panics when stderr is the closed pipe of a killed supervisor.
+        .log_internal_errors(false)
         .with_env_filter(
             tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "info".into()),
         )
@@ -119,7 +123,8 @@ fn main() -> ExitCode {
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("proprio: {e:#}");
+            // Best effort: not `eprintln!`, which panics when stderr is a closed pipe.
+            let _ = writeln!(std::io::stderr().lock(), "proprio: {e:#}");
             ExitCode::FAILURE
         }
     }

@@ -158,13 +158,23 @@ impl Service {
             Output::CaptureStdout => cmd.stdout(Stdio::piped()),
         };
         let priority = spec.realtime;
-        // SAFETY: prctl(2), fcntl(2) and sched_setscheduler(2) are async-signal-safe; the
-        // closure allocates nothing and touches no state of the parent. A child is sent SIGTERM
-        // when the supervisor's thread dies; the status pipe's write end (opened close-on-exec,
-        // like every other descriptor of ours) is kept open across the exec.
+        // SAFETY: getpid(2) has no preconditions.
+        let parent = unsafe { libc::getpid() };
+        // SAFETY: prctl(2), getppid(2), fcntl(2) and sched_setscheduler(2) are
+        // async-signal-safe; the closure allocates nothing (`from_raw_os_error` does not) and
+        // touches no state of the parent. A child is sent SIGTERM when the supervisor's thread
+        // dies — and stops as on Ctrl-C, writing its report; a supervisor that died between the
+        // fork and the prctl is caught by the parent check (the child was re-parented). The
+        // status pipe's write end (opened close-on-exec, like every other descriptor of ours)
+        // is kept open across the exec.
         unsafe {
             cmd.pre_exec(move || {
-                libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM);
+                if libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM) == -1 {
+                    return Err(std::io::Error::last_os_error());
+                }
+                if libc::getppid() != parent {
+                    return Err(std::io::Error::from_raw_os_error(libc::ESRCH));
+                }
                 if libc::fcntl(fd, libc::F_SETFD, 0) == -1 {
                     return Err(std::io::Error::last_os_error());
                 }
@@ -337,22 +347,12 @@ pub fn start_all(
 /// order — and returns the first failure: a child that exited non-zero, or could not be
 /// stopped.
 pub fn stop_all(services: &mut [Service]) -> Option<anyhow::Error> {
-    let order = services
-        .iter()
-        .enumerate()
-        .filter(|(_, s)| s.spec.stop_first)
-        .map(|(i, _)| i)
-        .chain((0..services.len()).rev().filter(|&i| !services[i].spec.stop_first))
-        .collect::<Vec<_>>();
     let mut failure = None;
-    for i in order {
-        let service = &mut services[i];
-        match service.stop(GRACE) {
+    for (name, stopped) in stop_each(services) {
+        match stopped {
             Ok(s) if s.success() => {}
             Ok(s) => {
-                failure.get_or_insert_with(|| {
-                    anyhow!("the {} failed while stopping ({s})", service.name())
-                });
+                failure.get_or_insert_with(|| anyhow!("the {name} failed while stopping ({s})"));
             }
             Err(e) => {
                 failure.get_or_insert(e);
@@ -360,6 +360,26 @@ pub fn stop_all(services: &mut [Service]) -> Option<anyhow::Error> {
         }
     }
     failure
+}
+
+/// Stops every child in [`stop_all`]'s order; each one's name and exit status (or why it could
+/// not be stopped), in that order. A child that had already exited — on its own, or on a
+/// terminal's Ctrl-C that reached it first — gives the status it exited with.
+pub fn stop_each(services: &mut [Service]) -> Vec<(&'static str, anyhow::Result<ExitStatus>)> {
+    let order = services
+        .iter()
+        .enumerate()
+        .filter(|(_, s)| s.spec.stop_first)
+        .map(|(i, _)| i)
+        .chain((0..services.len()).rev().filter(|&i| !services[i].spec.stop_first))
+        .collect::<Vec<_>>();
+    order
+        .into_iter()
+        .map(|i| {
+            let service = &mut services[i];
+            (service.name(), service.stop(GRACE))
+        })
+        .collect()
 }
 
 /// The report `who` wrote to `path`, read with the type it was written with: a missing file, a

@@ -18,6 +18,7 @@ use proprio_config::RobotConfig;
 use proprio_gait::GaitConfig;
 use proprio_lockstep::TrotSchedule;
 use serde_json::json;
+use std::io::Write;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
@@ -91,7 +92,13 @@ pub fn run(args: &TrotArgs) -> anyhow::Result<()> {
     }
     info!(commands = sent, gait_time_s = last_gait_time, "trot stopped");
     if args.json {
-        println!("{}", json!({ "commands": sent, "gait_time_s": last_gait_time }));
+        // Returned, not `println!`'s panic, when stdout is gone.
+        writeln!(
+            std::io::stdout().lock(),
+            "{}",
+            json!({ "commands": sent, "gait_time_s": last_gait_time })
+        )
+        .map_err(|e| anyhow::anyhow!("cannot write the summary: {e}"))?;
     }
     Ok(())
 }

@@ -82,13 +82,12 @@ pub fn run(args: Args) -> Result<()> {
     finish(board, link, reader, pacer, logs, &args)
 }
 
-/// The stop flag, raised by SIGINT or SIGTERM; a second signal while the first is being handled
-/// ends the process at once.
+/// The stop flag, raised by SIGINT or SIGTERM. Any number of them is one clean stop: a
+/// terminal's Ctrl-C reaches the whole process group, and the supervisor then signals the
+/// board again; each time it finishes its tick and writes its report.
 fn stop_on_signals() -> Result<Arc<AtomicBool>> {
     let stop = Arc::new(AtomicBool::new(false));
     for signal in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
-        signal_hook::flag::register_conditional_shutdown(signal, 1, Arc::clone(&stop))
-            .context("cannot install the signal handlers")?;
         signal_hook::flag::register(signal, Arc::clone(&stop))
             .context("cannot install the signal handlers")?;
     }
@@ -348,8 +347,9 @@ impl Deadlines {
     }
 }
 
-/// Stops the reader, writes the logs out and the report: dumped on stderr as pretty JSON and
-/// to `--report`.
+/// Stops the reader, writes the logs out and the report: to `--report`, then dumped on stderr
+/// as pretty JSON. The dump is best effort: a supervisor that was killed leaves stderr a
+/// closed pipe, and the report file is what counts.
 fn finish(
     mut board: Board,
     mut link: Link,
@@ -369,11 +369,12 @@ fn finish(
     }
     logs.finish()?;
     let json = serde_json::to_string_pretty(&report)?;
-    eprintln!("{json}");
     if let Some(path) = &args.report {
         std::fs::write(path, format!("{json}\n"))
             .with_context(|| format!("cannot write the report {}", path.display()))?;
     }
+    // Not `eprintln!`, which panics when stderr is gone.
+    let _ = writeln!(std::io::stderr().lock(), "{json}");
     info!(ticks = report.board.ticks, late_ticks = report.board.late_ticks, "fake board stopped");
     Ok(())
 }
