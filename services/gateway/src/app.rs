@@ -16,6 +16,7 @@ use crate::config::GatewayConfig;
 use crate::link::{Inbound, Limits, Link, Reply};
 use crate::report::GatewayReport;
 use anyhow::{anyhow, Context};
+use proprio_bus::status::ChildStatus;
 use proprio_bus::{
     monotonic_ns, Bus, Command, LinkHealth, Publisher, State, Subscriber, Topic, Wake,
 };
@@ -309,6 +310,10 @@ fn serve(
                             board_id = hello.board_id,
                             "board hello accepted"
                         );
+                        // A supervisor waits for this to know a board is there.
+                        if let Err(e) = proprio_bus::status::send(&ChildStatus::Linked) {
+                            warn!("{e}");
+                        }
                     }
                     Inbound::Hello { verdict: Err(mismatch), .. } => {
                         failure = Some(Err(anyhow!("refusing the board: {mismatch}")));

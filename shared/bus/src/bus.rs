@@ -94,12 +94,19 @@ impl Bus {
             // handlers behind their back.
             .signal_handling_mode(SignalHandlingMode::Disabled);
         if let Some(name) = node_name {
-            let name = NodeName::new(name).map_err(|e| BusError::InvalidNodeName {
+            NodeName::new(name).map_err(|e| BusError::InvalidNodeName {
                 name: name.to_owned(),
                 reason: format!("{e:?} (at most {} bytes)", NodeName::max_len()),
             })?;
-            builder = builder.name(&name);
         }
+        // The node carries its prefix in its name, so that [`nodes_under`] can tell a prefix
+        // in use.
+        let full = node_label(node_name.unwrap_or(""), prefix);
+        let label = NodeName::new(&full).map_err(|e| BusError::InvalidNodeName {
+            name: full.clone(),
+            reason: format!("{e:?} (at most {} bytes)", NodeName::max_len()),
+        })?;
+        builder = builder.name(&label);
         let node = builder
             .create::<ipc::Service>()
             .map_err(|error| BusError::Node { prefix: prefix.to_owned(), error })?;
@@ -273,6 +280,47 @@ pub fn cleanup_dead_nodes() -> Result<CleanupReport, BusError> {
     })
     .map_err(|error| BusError::NodeList { error })?;
     Ok(report)
+}
+
+/// The iceoryx2 name of a node named `name` under `prefix`: `name@prefix`, cut to the 128
+/// bytes iceoryx2 allows (prefixes and node names are ASCII).
+fn node_label(name: &str, prefix: &str) -> String {
+    let mut label = format!("{name}@{prefix}");
+    label.truncate(NodeName::max_len());
+    label
+}
+
+/// A live process's node under a prefix: its name (`gateway`, `sim-recorder`, … or empty)
+/// and its process id.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct LiveNode {
+    pub name: String,
+    pub pid: i32,
+}
+
+/// The nodes of live processes under `prefix` (made by [`Bus::new`] or [`Bus::named`]): a
+/// prefix in use. Dead nodes are not counted; nodes iceoryx2 cannot inspect are skipped.
+pub fn nodes_under(prefix: &str) -> Result<Vec<LiveNode>, BusError> {
+    let config = bus_config();
+    let mut found = Vec::new();
+    Node::<ipc::Service>::list(&config, |state| {
+        if let NodeState::Alive(view) = &state {
+            if let Some(details) = view.details() {
+                let label = details.name().as_str();
+                if let Some((name, _)) = label.split_once('@') {
+                    if label == node_label(name, prefix) {
+                        found.push(LiveNode {
+                            name: name.to_owned(),
+                            pid: details.process_id().value(),
+                        });
+                    }
+                }
+            }
+        }
+        CallbackProgression::Continue
+    })
+    .map_err(|error| BusError::NodeList { error })?;
+    Ok(found)
 }
 
 /// Process ids of the nodes iceoryx2 currently considers dead (crashed without cleanup).

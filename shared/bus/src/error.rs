@@ -44,8 +44,8 @@ pub enum BusError {
         /// iceoryx2's reason.
         error: NodeCreationFailure,
     },
-    /// Listing the iceoryx2 nodes of the machine (for cleanup) failed.
-    #[error("cannot list iceoryx2 nodes to remove dead ones: {error}")]
+    /// Listing the iceoryx2 nodes of the machine (for cleanup, or to find a prefix in use) failed.
+    #[error("cannot list the iceoryx2 nodes: {error}")]
     NodeList {
         /// iceoryx2's reason.
         error: NodeListFailure,

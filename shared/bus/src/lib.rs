@@ -30,7 +30,9 @@ pub mod payload;
 pub mod pubsub;
 pub mod status;
 
-pub use bus::{cleanup_dead_nodes, dead_node_pids, qos, Bus, CleanupReport, Wake};
+pub use bus::{
+    cleanup_dead_nodes, dead_node_pids, nodes_under, qos, Bus, CleanupReport, LiveNode, Wake,
+};
 pub use clock::monotonic_ns;
 pub use error::{BusError, IceoryxError};
 pub use names::{service_name, validate_prefix, ServiceNames, Topic, MAX_PREFIX_LEN};

@@ -1,6 +1,6 @@
 //! The status channel from a child process to the supervisor that started it (`proprio sim`,
 //! `proprio run`, `proprio loopback`): that it is ready, where its pseudo-terminal is, that the
-//! simulated robot fell. Typed messages ([`ChildStatus`]), defined once here for both sides, so
+//! gateway linked with a board, that the simulated robot fell. Typed messages ([`ChildStatus`]), defined once here for both sides, so
 //! that supervision decides from data and no wording of a log line can break it; the children's
 //! tracing stays for people to read.
 //!
@@ -29,6 +29,8 @@ pub enum ChildStatus {
     Ready,
     /// The simulated board's pseudo-terminal is open at `path`: the gateway's port.
     Pty { path: String },
+    /// The gateway exchanged a hello with a board: the link is up (again, after a silence).
+    Linked,
     /// The simulated robot fell at board time `time_s` (the world's truth).
     Fell {
         #[serde(with = "crate::finite")]
