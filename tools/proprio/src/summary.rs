@@ -45,6 +45,46 @@ pub struct Summary {
     pub loop_stats: LoopStats,
     /// The gateway's and the board's link counters.
     pub link: LinkSummary,
+    /// With `ended_by: "failed"`: the child that failed and how (absent otherwise).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub failure: Option<Failure>,
+}
+
+/// The child whose exit ended a run (`ended_by: "failed"`), and what the summary was made
+/// from without its report.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Failure {
+    /// `board`, `gateway`, `observer` or `behavior`.
+    pub child: String,
+    /// Its exit status in words (`signal: 9 (SIGKILL)`, `exit status: 1`).
+    pub status: String,
+    /// Its exit code, `null` if a signal ended it.
+    pub exit_code: Option<i32>,
+    /// The signal that ended it, `null` if it exited.
+    pub signal: Option<i32>,
+    /// The reports that were missing or did not read; what they hold was taken from the
+    /// recording instead (see docs/outputs.md).
+    pub missing_reports: Vec<String>,
+}
+
+impl Failure {
+    /// The failure of `child`, exited with `status`.
+    pub fn new(child: &str, status: std::process::ExitStatus) -> Self {
+        use std::os::unix::process::ExitStatusExt;
+        Self {
+            child: child.to_owned(),
+            status: status.to_string(),
+            exit_code: status.code(),
+            signal: status.signal(),
+            missing_reports: Vec::new(),
+        }
+    }
+}
+
+impl std::fmt::Display for Failure {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "the {} exited unexpectedly ({})", self.child, self.status)
+    }
 }
 
 /// How the run ran.
@@ -87,6 +127,8 @@ pub enum EndedBy {
     Fell,
     /// Ctrl-C; the summary then covers the run so far.
     Interrupted,
+    /// A child exited unexpectedly (`failure` names it); the summary covers the run so far.
+    Failed,
 }
 
 impl EndedBy {
@@ -97,6 +139,7 @@ impl EndedBy {
             EndedBy::Done => "done",
             EndedBy::Fell => "fell",
             EndedBy::Interrupted => "interrupted",
+            EndedBy::Failed => "failed",
         }
     }
 }
@@ -320,11 +363,23 @@ pub fn human(s: &Summary) -> String {
     use std::fmt::Write;
     let mut out = String::new();
     let o = &s.outcome;
-    let _ = writeln!(
-        out,
-        "{} run of {} (seed {}): {:.2} s simulated, ended by {}",
-        s.runner, s.scenario, s.seed, s.sim_time_s, s.ended_by
-    );
+    // A run against a board (`proprio run`) has no simulated world: its time is the board's.
+    if s.runner == Runner::MultiProcess && s.link.board.is_none() {
+        let _ = writeln!(
+            out,
+            "run on the board: {:.2} s of control ({} cycles), ended by {}",
+            s.sim_time_s, s.loop_stats.cycles, s.ended_by
+        );
+    } else {
+        let _ = writeln!(
+            out,
+            "{} run of {} (seed {}): {:.2} s simulated, ended by {}",
+            s.runner, s.scenario, s.seed, s.sim_time_s, s.ended_by
+        );
+    }
+    if let Some(f) = &s.failure {
+        let _ = writeln!(out, "  FAILED: {f}");
+    }
     let _ = writeln!(
         out,
         "  stairs climbed {}/{}{}; {}; final mode {}",
@@ -458,6 +513,7 @@ mod tests {
             (EndedBy::Done, "done"),
             (EndedBy::Fell, "fell"),
             (EndedBy::Interrupted, "interrupted"),
+            (EndedBy::Failed, "failed"),
         ] {
             assert_eq!(name(serde_json::to_value(e).unwrap()), text);
             assert_eq!(e.to_string(), text);

@@ -39,10 +39,13 @@ pub struct SimArgs {
     /// The scenario to run.
     #[arg(long, default_value = "config/scenarios/stairs.toml")]
     pub scenario: PathBuf,
-    /// Where to write summary.json, recording.mcap and the services' reports (default
-    /// runs/<UTC timestamp>).
+    /// Where to write summary.json, recording.mcap and the services' reports (default a new
+    /// runs/<UTC timestamp>). A directory holding another run is refused without --force.
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// Replace the run that --out holds (its outputs are removed first).
+    #[arg(long)]
+    pub force: bool,
     /// Run everything in one thread on the simulated clock (deterministic, faster than real
     /// time) instead of as processes.
     #[arg(long)]
@@ -78,13 +81,20 @@ pub struct RunArgs {
     /// The motor board's serial port.
     #[arg(long)]
     pub port: PathBuf,
-    /// Where to write summary.json, recording.mcap and the services' reports (default
-    /// runs/<UTC timestamp>).
+    /// Where to write summary.json, recording.mcap and the services' reports (default a new
+    /// runs/<UTC timestamp>). A directory holding another run is refused without --force.
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// Replace the run that --out holds (its outputs are removed first).
+    #[arg(long)]
+    pub force: bool,
     /// Stop after this many seconds (default: until Ctrl-C or the behavior is done).
     #[arg(long, value_parser = cli::seconds)]
     pub seconds: Option<f64>,
+    /// Seconds the gateway has to exchange a hello with the board. Past it a run with
+    /// --seconds fails, saying so; one without warns and goes on trying.
+    #[arg(long, default_value_t = 10.0, value_parser = cli::seconds)]
+    pub link_timeout: f64,
     #[command(flatten)]
     pub services: ServiceArgs,
 }

@@ -176,5 +176,6 @@ pub(super) fn run_in_process(
             gateway: GatewayCounters::from(&h.link().health(true)),
             board: Some(board),
         },
+        failure: None,
     })
 }

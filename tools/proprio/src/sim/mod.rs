@@ -33,12 +33,20 @@
 //!    `--seconds` — passed), when the behavior reports done, when the board reports a fall
 //!    (`ChildStatus::Fell`), or on Ctrl-C. Any other exit of a child is a failure;
 //! 5. **stop** (main thread): SIGINT to board, gateway, behavior and observer in that order,
-//!    SIGKILL after a grace period; a child that then exits non-zero is a failure. On any
-//!    failure every child is stopped the same way and `proprio sim` exits non-zero naming the
-//!    failing process;
+//!    SIGKILL after a grace period; a child that then exits non-zero is a failure. Children
+//!    take repeated signals as one stop (a terminal's Ctrl-C reaches them before ours). On a
+//!    child's death every child is stopped the same way and `proprio sim` exits non-zero
+//!    naming the failing process, after the summary;
 //! 6. **summary** (main thread): from the reports (each read with the type its service wrote
 //!    it with) and the truth log (typed `TruthEvent` lines), `Summary` into
-//!    `DIR/summary.json` and a short human summary on stdout.
+//!    `DIR/summary.json` and a short human summary on stdout. After a child's death
+//!    (`ended_by: "failed"`, `failure` naming it) what its report would have said comes from
+//!    the recording.
+//!
+//! Before any of it, `DIR` is claimed: a new `runs/<stamp>[-N]`, or an `--out` holding no
+//! other run (unless `--force`), locked for the run (`plan::RunLock`); and a prefix that live
+//! bus nodes use is refused. `proprio run` fails (or, without `--seconds`, warns and goes on)
+//! when its gateway reports no `ChildStatus::Linked` within `--link-timeout`.
 //!
 //! # In-process (`--in-process`)
 //! The same services' step functions in one thread on the simulated clock (the lockstep
@@ -75,7 +83,9 @@ use in_process::run_in_process;
 use plan::{out_dir, stop_on_signals, Plan};
 use processes::run_processes;
 use proprio_sim::Scenario;
+use std::io::Write;
 use std::path::PathBuf;
+use std::time::Duration;
 use tracing::info;
 
 /// `proprio run`: gateway (on `--port`), observer and behavior as processes with the recorder,
@@ -85,6 +95,7 @@ pub fn run_robot(args: &RunArgs) -> anyhow::Result<()> {
     let sim = SimArgs {
         scenario: PathBuf::from("(robot)"),
         out: args.out.clone(),
+        force: args.force,
         in_process: false,
         seed: None,
         seconds: None,
@@ -94,12 +105,15 @@ pub fn run_robot(args: &RunArgs) -> anyhow::Result<()> {
         no_host_pacing: true,
         services: args.services.clone(),
     };
+    let (out, lock) = out_dir(&sim.out, sim.force)?;
     let plan = Plan {
         scenario: Scenario::default(),
         seed: 0,
         duration_s: seconds,
-        out: out_dir(&sim.out)?,
+        out,
         port: Some(args.port.clone()),
+        link_timeout: Duration::from_secs_f64(args.link_timeout),
+        _lock: lock,
     };
     let stop = stop_on_signals()?;
     info!(port = %args.port.display(), out = %plan.out.display(), "run starting");
@@ -107,17 +121,22 @@ pub fn run_robot(args: &RunArgs) -> anyhow::Result<()> {
     finish(&summary, &plan)
 }
 
-/// Writes `summary.json` and prints the human summary.
+/// Writes `summary.json` and prints the human summary (best effort: the terminal may be
+/// gone); an interrupted or failed run is an error, after its summary.
 fn finish(summary: &Summary, plan: &Plan) -> anyhow::Result<()> {
     let path = plan.out.join("summary.json");
     std::fs::write(&path, serde_json::to_string_pretty(summary)? + "\n")
         .with_context(|| format!("cannot write {}", path.display()))?;
-    println!("{}", human(summary));
-    println!("  summary: {}", path.display());
-    if summary.ended_by == EndedBy::Interrupted {
-        bail!("interrupted");
+    let mut stdout = std::io::stdout().lock();
+    let _ = writeln!(stdout, "{}", human(summary));
+    let _ = writeln!(stdout, "  summary: {}", path.display());
+    let _ = stdout.flush();
+    match (summary.ended_by, &summary.failure) {
+        (EndedBy::Interrupted, _) => bail!("interrupted"),
+        (EndedBy::Failed, Some(f)) => bail!("{f} (the run so far: {})", path.display()),
+        (EndedBy::Failed, None) => bail!("the run failed (the run so far: {})", path.display()),
+        _ => Ok(()),
     }
-    Ok(())
 }
 
 pub fn run(args: &SimArgs) -> anyhow::Result<()> {
@@ -138,7 +157,17 @@ pub fn run(args: &SimArgs) -> anyhow::Result<()> {
     }
     let seed = args.seed.unwrap_or(scenario.run.seed);
     let duration_s = args.seconds.unwrap_or(scenario.run.duration_s);
-    let plan = Plan { scenario, seed, duration_s, out: out_dir(&args.out)?, port: None };
+    let (out, lock) = out_dir(&args.out, args.force)?;
+    let plan = Plan {
+        scenario,
+        seed,
+        duration_s,
+        out,
+        port: None,
+        // The simulated board's pseudo-terminal is there once it has reported it.
+        link_timeout: Duration::from_secs(60),
+        _lock: lock,
+    };
     let stop = stop_on_signals()?;
     info!(
         scenario = %args.scenario.display(),

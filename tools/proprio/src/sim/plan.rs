@@ -2,12 +2,17 @@
 //! that interrupts it, and its outcome from the world's truth.
 
 use crate::summary::Outcome;
+use anyhow::bail;
 use anyhow::Context;
 use proprio_bus::Mode;
 use proprio_sim::{Fall, Scenario};
-use std::path::PathBuf;
+use std::fs::{File, OpenOptions};
+use std::io::{Read, Write};
+use std::os::fd::AsRawFd;
+use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
+use std::time::Duration;
 
 /// What a run is, once its arguments are resolved.
 pub(super) struct Plan {
@@ -18,17 +23,114 @@ pub(super) struct Plan {
     /// `proprio run`: the real board's serial port; no simulated board, no truth, and the run
     /// lasts `duration_s` of wall time (infinite: until Ctrl-C or the behavior is done).
     pub port: Option<PathBuf>,
+    /// `proprio run`: how long the gateway has to exchange a hello with the board.
+    pub link_timeout: Duration,
+    /// Held for the run: `out` is this run's alone.
+    pub _lock: RunLock,
 }
 
-/// The output directory: `--out`, else `runs/<UTC timestamp>`, made if missing.
-pub(super) fn out_dir(out: &Option<PathBuf>) -> anyhow::Result<PathBuf> {
-    let out = match out {
-        Some(dir) => dir.clone(),
-        None => PathBuf::from("runs").join(utc_stamp(std::time::SystemTime::now())),
+/// What a run leaves in its directory (docs/outputs.md): a directory holding one of them
+/// holds another run.
+const OUTPUTS: [&str; 7] = [
+    "summary.json",
+    "recording.mcap",
+    "board.json",
+    "gateway.json",
+    "observer.json",
+    "behavior.json",
+    "truth.jsonl",
+];
+
+/// The lock file of a run directory.
+pub(super) const LOCK_FILE: &str = "run.lock";
+
+/// An exclusive `flock` on `DIR/run.lock`, held while a run writes `DIR`: released when the
+/// run's process ends, however it ends, so a crashed run leaves no stale lock.
+pub(super) struct RunLock(#[allow(dead_code)] File);
+
+impl RunLock {
+    /// Locks `dir`; refused, naming the directory and the process holding it, if another run
+    /// holds it.
+    pub fn take(dir: &Path) -> anyhow::Result<Self> {
+        let path = dir.join(LOCK_FILE);
+        let mut file = OpenOptions::new()
+            .create(true)
+            .truncate(false)
+            .read(true)
+            .write(true)
+            .open(&path)
+            .with_context(|| format!("cannot open the lock file {}", path.display()))?;
+        // SAFETY: flock(2) on a descriptor this function owns; the lock lives as long as it.
+        if unsafe { libc::flock(file.as_raw_fd(), libc::LOCK_EX | libc::LOCK_NB) } != 0 {
+            let e = std::io::Error::last_os_error();
+            if e.raw_os_error() == Some(libc::EWOULDBLOCK) {
+                let mut holder = String::new();
+                let _ = file.read_to_string(&mut holder);
+                let holder = holder.trim();
+                let by = if holder.is_empty() { String::new() } else { format!(" ({holder})") };
+                bail!("{} is in use by another run{by}", dir.display());
+            }
+            return Err(e).with_context(|| format!("cannot lock {}", path.display()));
+        }
+        // Who holds it, for the message of a run refused.
+        file.set_len(0)
+            .and_then(|()| file.write_all(format!("pid {}\n", std::process::id()).as_bytes()))
+            .with_context(|| format!("cannot write the lock file {}", path.display()))?;
+        Ok(Self(file))
+    }
+}
+
+/// The output directory, locked for this run: `--out`, else a new `runs/<UTC timestamp>`
+/// (`-2`, `-3`, … appended when that exists: two runs started in the same second get
+/// directories of their own). An `--out` that holds another run's outputs is refused unless
+/// `force`, which removes them first; one in use by a running run is refused always.
+pub(super) fn out_dir(out: &Option<PathBuf>, force: bool) -> anyhow::Result<(PathBuf, RunLock)> {
+    let Some(dir) = out else {
+        let runs = PathBuf::from("runs");
+        std::fs::create_dir_all(&runs)
+            .with_context(|| format!("cannot create the directory {}", runs.display()))?;
+        let stamp = utc_stamp(std::time::SystemTime::now());
+        for n in 1..1000 {
+            let dir = match n {
+                1 => runs.join(&stamp),
+                n => runs.join(format!("{stamp}-{n}")),
+            };
+            // Creating it is the claim: of two runs, only one creates a given directory.
+            match std::fs::create_dir(&dir) {
+                Ok(()) => {
+                    let lock = RunLock::take(&dir)?;
+                    return Ok((dir, lock));
+                }
+                Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => continue,
+                Err(e) => {
+                    return Err(e)
+                        .with_context(|| format!("cannot create the directory {}", dir.display()))
+                }
+            }
+        }
+        bail!("cannot find a free run directory for {stamp} in {}", runs.display());
     };
-    std::fs::create_dir_all(&out)
-        .with_context(|| format!("cannot create the output directory {}", out.display()))?;
-    Ok(out)
+    std::fs::create_dir_all(dir)
+        .with_context(|| format!("cannot create the output directory {}", dir.display()))?;
+    let lock = RunLock::take(dir)?;
+    let held: Vec<&str> = OUTPUTS.into_iter().filter(|f| dir.join(f).exists()).collect();
+    if !held.is_empty() {
+        if !force {
+            bail!(
+                "{} holds another run ({}): choose another --out, or pass --force to replace it",
+                dir.display(),
+                held.join(", ")
+            );
+        }
+        // Nothing of the old run may pass for this one's (a report this run's child never
+        // wrote).
+        for f in held {
+            let path = dir.join(f);
+            std::fs::remove_file(&path)
+                .with_context(|| format!("cannot remove {} (--force)", path.display()))?;
+        }
+    }
+    Ok((dir.clone(), lock))
 }
 
 /// A flag raised by SIGINT or SIGTERM.

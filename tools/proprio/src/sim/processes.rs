@@ -2,27 +2,59 @@
 //! ([`super::children`]), the recorder thread beside them, supervise until the run ends, stop
 //! them, and summarise from their reports — each read with the type its service wrote — and
 //! the truth log. Supervision decides from exits, the children's typed statuses, the bus and
-//! the signal flag, never from their output.
+//! the signal flag, never from their output. A run a child's death ended is summarised too
+//! (`ended_by: "failed"`), from the reports there are and the recording.
 
 use super::children::children;
 use super::plan::{outcome, Plan};
 use super::record::{log_recording, read_truth_log, record, Flags};
 use super::SimArgs;
 use crate::summary::{
-    BoardSummary, ContactRecord, DetectionRecord, EndedBy, GatewayCounters, LinkSummary, LoopStats,
-    Runner, Summary,
+    BoardSummary, ContactRecord, DetectionRecord, EndedBy, Failure, GatewayCounters, LinkSummary,
+    LoopStats, Runner, Summary,
 };
-use crate::supervise::{read_report, start_all, stop_all, Service};
+use crate::supervise::{read_report, start_all, stop_each, Service};
 use anyhow::{anyhow, bail, Context};
 use proprio_behavior::BehaviorReport;
-use proprio_bus::ChildStatus;
+use proprio_bus::{ChildStatus, Mode};
 use proprio_gateway::GatewayReport;
 use proprio_observer::ObserverReport;
+use proprio_recording::Recording;
+use proprio_sim::{Event, Fall, TruthEvent};
 use std::path::{Path, PathBuf};
+use std::process::ExitStatus;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
-use std::time::Duration;
+use std::time::{Duration, Instant};
 use tracing::{info, warn};
+
+/// How supervision ended: the run's own end, or a child that exited when it should not have.
+#[derive(Debug, Clone, Copy)]
+enum Ended {
+    Run(EndedBy),
+    Died { child: &'static str, status: ExitStatus },
+}
+
+/// Refuses a prefix that live processes' bus nodes use (another run, a service started by
+/// hand), naming it and them: two runs on one prefix would read each other's topics.
+fn refuse_prefix_in_use(prefix: &str) -> anyhow::Result<()> {
+    let live = proprio_bus::nodes_under(prefix)?;
+    if live.is_empty() {
+        return Ok(());
+    }
+    let who: Vec<String> = live
+        .iter()
+        .map(|n| match n.name.as_str() {
+            "" => format!("pid {}", n.pid),
+            name => format!("{name} (pid {})", n.pid),
+        })
+        .collect();
+    bail!(
+        "the bus prefix {prefix} is in use by {}: another run? Choose another --prefix (or none \
+         for a unique one)",
+        who.join(", ")
+    )
+}
 
 /// Runs the plan as processes; its summary.
 pub(super) fn run_processes(
@@ -39,6 +71,7 @@ pub(super) fn run_processes(
         }
     };
     proprio_bus::validate_prefix(&prefix)?;
+    refuse_prefix_in_use(&prefix)?;
     let out = &plan.out;
     let report = |name: &str| out.join(format!("{name}.json"));
     let truth_log = out.join("truth.jsonl");
@@ -66,25 +99,38 @@ pub(super) fn run_processes(
     let deadline = plan
         .port
         .is_some()
-        .then(|| {
-            std::time::Instant::now().checked_add(Duration::from_secs_f64(plan.duration_s.min(1e9)))
-        })
+        .then(|| Instant::now().checked_add(Duration::from_secs_f64(plan.duration_s.min(1e9))))
         .flatten();
-    let supervised = supervise(&mut kids, stop, &flags, deadline);
+    let link = plan.port.as_deref().map(|port| LinkWait {
+        port,
+        timeout: plan.link_timeout,
+        fail: plan.duration_s.is_finite(),
+    });
+    let supervised = supervise(&mut kids, stop, &flags, deadline, link);
     // The board first, so that simulated time stops with the run.
-    let stopped = stop_all(&mut kids);
-    let failure = supervised.as_ref().err().map(|e| anyhow!("{e:#}")).or(stopped);
+    let stopped = stop_each(&mut kids);
     flags.quit.store(true, Ordering::Relaxed);
-    let recorded = recorder.join().map_err(|_| anyhow!("the recorder thread panicked"))?;
-    if let Some(e) = failure {
-        return Err(e);
+    let recorded = recorder.join().map_err(|_| anyhow!("the recorder thread panicked"));
+    let mut ended = supervised.map_err(|e| anyhow!("{e:#}"))?;
+    for (name, result) in stopped {
+        match result {
+            // A child that fails while stopping fails the run (the first one, unless one died
+            // before).
+            Ok(status) if !status.success() => {
+                if let Ended::Run(_) = ended {
+                    warn!(name, %status, "failed while stopping");
+                    ended = Ended::Died { child: name, status };
+                }
+            }
+            Ok(_) => {}
+            Err(e) => return Err(e),
+        }
     }
-    let ended_by = supervised?;
-    match recorded {
+    match recorded? {
         Ok(stats) => log_recording(&out.join("recording.mcap"), &stats),
         Err(e) => warn!("no recording: {e:#}"),
     }
-    summarise_processes(args, plan, ended_by, &report, &truth_log)
+    summarise_processes(args, plan, ended, &report, &truth_log)
 }
 
 /// Whether `statuses` say the robot fell.
@@ -92,64 +138,178 @@ fn fell(statuses: &[ChildStatus]) -> bool {
     statuses.iter().any(|s| matches!(s, ChildStatus::Fell { .. }))
 }
 
+/// `proprio run`: the board's port, and how long the gateway has to link up with the board.
+struct LinkWait<'a> {
+    port: &'a Path,
+    timeout: Duration,
+    /// The run has an end (`--seconds`): no board within the timeout fails it. Without one it
+    /// warns every timeout and goes on.
+    fail: bool,
+}
+
 /// Reaps the children until the run ends; why it ended, or the failure naming the child. It
-/// decides from exits, the children's statuses ([`ChildStatus::Fell`]), the behavior's mode on
-/// the bus (`flags.done`), the deadline and the signal flag — never from their output.
+/// decides from exits, the children's statuses ([`ChildStatus::Fell`], the gateway's
+/// [`ChildStatus::Linked`]), the behavior's mode on the bus (`flags.done`), the deadline and
+/// the signal flag — never from their output.
 fn supervise(
     kids: &mut [Service],
     stop: &AtomicBool,
     flags: &Flags,
-    deadline: Option<std::time::Instant>,
-) -> anyhow::Result<EndedBy> {
+    deadline: Option<Instant>,
+    link: Option<LinkWait>,
+) -> anyhow::Result<Ended> {
+    let started = Instant::now();
+    let mut linked = false;
+    let mut warnings = 0u32;
+    let no_board = |w: &LinkWait| {
+        format!(
+            "no board on {} after {:.0} s: the gateway never exchanged a hello with one (is it \
+             the board's serial port, and is the board on?)",
+            w.port.display(),
+            started.elapsed().as_secs_f64()
+        )
+    };
     loop {
         if stop.load(Ordering::Relaxed) {
-            return Ok(EndedBy::Interrupted);
+            return Ok(Ended::Run(EndedBy::Interrupted));
         }
-        if deadline.is_some_and(|d| std::time::Instant::now() >= d) {
-            return Ok(EndedBy::Duration);
+        if deadline.is_some_and(|d| Instant::now() >= d) {
+            if let Some(w) = link.as_ref().filter(|_| !linked) {
+                bail!("{}", no_board(w));
+            }
+            return Ok(Ended::Run(EndedBy::Duration));
         }
         let mut fallen = false;
         for kid in kids.iter_mut() {
-            fallen |= fell(&kid.statuses()?);
+            let statuses = kid.statuses()?;
+            fallen |= fell(&statuses);
+            if !linked && statuses.contains(&ChildStatus::Linked) {
+                linked = true;
+                if warnings > 0 {
+                    info!("the gateway linked with the board at last");
+                }
+            }
             if let Some(status) = kid.exited()? {
                 // Everything it said, its statuses included, is in once this returns.
                 kid.drain();
                 if kid.spec.exit_ends_run && status.success() {
                     fallen |= fell(&kid.statuses()?);
-                    return Ok(if fallen { EndedBy::Fell } else { EndedBy::Duration });
+                    return Ok(Ended::Run(if fallen { EndedBy::Fell } else { EndedBy::Duration }));
                 }
-                bail!("the {} exited unexpectedly ({status})", kid.name());
+                // A Ctrl-C at the terminal reaches the children too: one may be gone before
+                // this loop saw the flag.
+                if stop.load(Ordering::Relaxed) {
+                    return Ok(Ended::Run(EndedBy::Interrupted));
+                }
+                warn!(name = kid.name(), %status, "exited unexpectedly");
+                return Ok(Ended::Died { child: kid.name(), status });
             }
         }
         if fallen {
-            return Ok(EndedBy::Fell);
+            return Ok(Ended::Run(EndedBy::Fell));
         }
         if flags.done.load(Ordering::Relaxed) {
-            return Ok(EndedBy::Done);
+            return Ok(Ended::Run(EndedBy::Done));
+        }
+        if let Some(w) = link.as_ref().filter(|_| !linked) {
+            if started.elapsed() >= w.timeout * (warnings + 1) {
+                if w.fail {
+                    bail!("{}", no_board(w));
+                }
+                warn!("{}; still trying", no_board(w));
+                warnings += 1;
+            }
         }
         std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+/// The report `who` wrote to `path`. With `lenient` (a run a child's death ended) a report
+/// that is missing or does not read is a warning, and `who` joins `missing`; otherwise an
+/// error.
+fn report_of<T: serde::de::DeserializeOwned>(
+    path: &Path,
+    who: &str,
+    lenient: bool,
+    missing: &mut Vec<String>,
+) -> anyhow::Result<Option<T>> {
+    match read_report(path, who) {
+        Ok(r) => Ok(Some(r)),
+        Err(e) if lenient => {
+            warn!("{e:#}; the summary takes what it can from the recording");
+            missing.push(who.to_owned());
+            Ok(None)
+        }
+        Err(e) => Err(e),
     }
 }
 
 fn summarise_processes(
     args: &SimArgs,
     plan: &Plan,
-    ended_by: EndedBy,
+    ended: Ended,
     report: &dyn Fn(&str) -> PathBuf,
     truth_log: &Path,
 ) -> anyhow::Result<Summary> {
+    let (ended_by, mut failure) = match ended {
+        Ended::Run(by) => (by, None),
+        Ended::Died { child, status } => (EndedBy::Failed, Some(Failure::new(child, status))),
+    };
+    let lenient = failure.is_some();
+    let mut missing = Vec::new();
     // `proprio run` has no simulated board: no board report, no world, no truth.
     let board: Option<proprio_fakeboard::Report> = match plan.port {
         Some(_) => None,
-        None => Some(read_report(&report("board"), "board")?),
+        None => report_of(&report("board"), "board", lenient, &mut missing)?,
     };
-    let gateway: GatewayReport = read_report(&report("gateway"), "gateway")?;
-    let observer: ObserverReport = read_report(&report("observer"), "observer")?;
-    let behavior: BehaviorReport = read_report(&report("behavior"), "behavior")?;
+    let gateway: Option<GatewayReport> =
+        report_of(&report("gateway"), "gateway", lenient, &mut missing)?;
+    let observer: Option<ObserverReport> =
+        report_of(&report("observer"), "observer", lenient, &mut missing)?;
+    let behavior: Option<BehaviorReport> =
+        report_of(&report("behavior"), "behavior", lenient, &mut missing)?;
+    // What a missing report held, from the recording (complete: the recorder ran to the end).
+    let recording = if missing.is_empty() {
+        Recording::default()
+    } else {
+        Recording::open(plan.out.join("recording.mcap")).unwrap_or_else(|e| {
+            warn!("{e}");
+            Recording::default()
+        })
+    };
+    let events: Vec<TruthEvent> = match (&plan.port, truth_log.exists()) {
+        (None, true) => match read_truth_log(truth_log) {
+            Ok(events) => events,
+            Err(e) if lenient => {
+                warn!("{e:#}");
+                Vec::new()
+            }
+            Err(e) => return Err(e),
+        },
+        (None, false) if !lenient => {
+            bail!("the board wrote no truth log ({})", truth_log.display())
+        }
+        _ => Vec::new(),
+    };
+    let truth = events.iter().filter_map(ContactRecord::of).collect();
     let world = board.as_ref().and_then(|b| b.world.as_ref());
-    let truth = match board {
-        Some(_) => read_truth_log(truth_log)?.iter().filter_map(ContactRecord::of).collect(),
-        None => Vec::new(),
+    let (stairs_climbed, fall) = match world {
+        Some(w) => (w.stairs_climbed, w.fell),
+        // Without the board's report: from its truth log, as it happened.
+        None => (
+            events
+                .iter()
+                .filter_map(|e| match e.event {
+                    Event::StairsClimbed { tread } => Some(tread),
+                    _ => None,
+                })
+                .max()
+                .unwrap_or(0),
+            events.iter().find_map(|e| match e.event {
+                Event::Fell { reason } => Some(Fall { time_s: e.time_s, reason }),
+                _ => None,
+            }),
+        ),
     };
     // The board's own lateness (its clock slips when this machine stalls it) beside its counters.
     let board_summary = board.as_ref().map(|b| BoardSummary {
@@ -158,29 +318,53 @@ fn summarise_processes(
         clock_slips: Some(b.link.clock_slips),
     });
     let late_ticks = board.as_ref().map_or(0, |b| b.board.late_ticks);
-    let missed = late_ticks + gateway.commands_zeroed_by_timeout;
+    let last_link = recording.link.last().map(|(_, l)| *l).unwrap_or_default();
+    let (gateway_counters, frame_in_to_out_us) = match &gateway {
+        Some(g) => (GatewayCounters::from(g), g.frame_in_to_out_us),
+        None => (GatewayCounters::from(&last_link), last_link.frame_in_to_out_us),
+    };
+    let missed = late_ticks + gateway_counters.commands_zeroed_by_timeout;
+    // Without the behavior's report: its commands and its last status on the bus; its mode
+    // changes (with their reasons) are in its report only.
+    let (cycles, mode, mode_changes) = match behavior {
+        Some(b) => (b.cycles, b.mode, b.mode_changes),
+        None => (
+            recording.commands.len() as u64,
+            recording.behavior.last().and_then(|(_, s)| s.mode()).unwrap_or(Mode::Stand),
+            Vec::new(),
+        ),
+    };
+    let detections = match &observer {
+        Some(o) => o.detections.iter().map(DetectionRecord::from).collect(),
+        None => recording.detections.iter().map(|(_, d)| DetectionRecord::from(d)).collect(),
+    };
+    let sim_time_s = match &board {
+        Some(b) => b.board_time_s,
+        // Without a simulated board (`proprio run`): the behavior's cycles, one per board ms.
+        None if plan.port.is_some() => cycles as f64 * 1e-3,
+        // Without its report: the newest state the recorder saw.
+        None => recording.states.last().map_or(0.0, |(_, s)| s.board_time_us as f64 * 1e-6),
+    };
+    if let Some(f) = failure.as_mut() {
+        f.missing_reports = missing;
+    }
     Ok(Summary {
         scenario: args.scenario.display().to_string(),
         runner: Runner::MultiProcess,
         seed: plan.seed,
-        // Without a simulated board (`proprio run`): the behavior's cycles, one per board ms.
-        sim_time_s: board.as_ref().map_or(behavior.cycles as f64 * 1e-3, |b| b.board_time_s),
+        sim_time_s,
         ended_by,
-        outcome: outcome(
-            &plan.scenario,
-            world.map_or(0, |w| w.stairs_climbed),
-            world.and_then(|w| w.fell),
-            behavior.mode,
-        ),
-        detections: observer.detections.iter().map(DetectionRecord::from).collect(),
+        outcome: outcome(&plan.scenario, stairs_climbed, fall, mode),
+        detections,
         truth,
-        mode_changes: behavior.mode_changes,
+        mode_changes,
         loop_stats: LoopStats {
-            cycles: behavior.cycles,
+            cycles,
             missed_deadlines: missed,
-            frame_in_to_out_us: gateway.frame_in_to_out_us,
+            frame_in_to_out_us,
             host_stalls: None,
         },
-        link: LinkSummary { gateway: GatewayCounters::from(&gateway), board: board_summary },
+        link: LinkSummary { gateway: gateway_counters, board: board_summary },
+        failure,
     })
 }
