@@ -71,6 +71,12 @@ struct Ports {
 
 /// Runs the gateway until a signal or `--seconds`.
 pub fn run(args: &GatewayArgs) -> anyhow::Result<()> {
+    // First: a signal during start-up is a clean stop too, not death by SIGINT.
+    let stop = Arc::new(AtomicBool::new(false));
+    for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+        signal_hook::flag::register(sig, Arc::clone(&stop))
+            .context("cannot install signal handler")?;
+    }
     let robot: RobotConfig = proprio_config::load(&args.robot)?;
     let mut cfg: GatewayConfig = proprio_config::load(&args.config)?;
     if let Some(port) = &args.port {
@@ -105,11 +111,6 @@ pub fn run(args: &GatewayArgs) -> anyhow::Result<()> {
         health: bus.publisher::<LinkHealth>(Topic::Link)?,
         latest: None,
     };
-    let stop = Arc::new(AtomicBool::new(false));
-    for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
-        signal_hook::flag::register(sig, Arc::clone(&stop))
-            .context("cannot install signal handler")?;
-    }
     let until = args.seconds.map(|s| Instant::now() + Duration::from_secs_f64(s));
     let stopping = || stop.load(Ordering::Relaxed) || until.is_some_and(|t| Instant::now() >= t);
 

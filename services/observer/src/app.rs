@@ -174,6 +174,13 @@ struct Ports {
 
 /// Runs the observer until a signal or `--seconds`.
 pub fn run(args: &ObserverArgs) -> anyhow::Result<()> {
+    // First: a Ctrl-C while the observer builds (tens of ms) is a clean stop too, not death by
+    // SIGINT.
+    let stop = Arc::new(AtomicBool::new(false));
+    for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+        signal_hook::flag::register(sig, Arc::clone(&stop))
+            .context("cannot install signal handler")?;
+    }
     let robot: RobotConfig = proprio_config::load(&args.robot)?;
     let config: ObserverConfig = proprio_config::load(&args.config)?;
     let gait: GaitConfig = proprio_config::load(&args.gait)?;
@@ -189,11 +196,6 @@ pub fn run(args: &ObserverArgs) -> anyhow::Result<()> {
         behavior: polled.subscriber_with_buffer::<BehaviorStatus>(Topic::Behavior, buffer)?,
         residuals: bus.publisher::<Residuals>(Topic::Residuals)?,
     };
-    let stop = Arc::new(AtomicBool::new(false));
-    for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
-        signal_hook::flag::register(sig, Arc::clone(&stop))
-            .context("cannot install signal handler")?;
-    }
     let until = args.seconds.map(|s| Instant::now() + Duration::from_secs_f64(s));
     let stopping = || stop.load(Ordering::Relaxed) || until.is_some_and(|t| Instant::now() >= t);
 

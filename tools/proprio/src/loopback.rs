@@ -122,7 +122,7 @@ fn run_in(args: &LoopbackArgs, prefix: &str, dir: &Path) -> anyhow::Result<()> {
             ],
         )
     };
-    let mut kids = start_all(&[board, gateway, holder], |pty| {
+    let mut kids = start_all(&[board, gateway, holder], &stop, |pty| {
         info!(%pty, %prefix, "simulated board up");
     })?;
     let [board, gateway, holder] = kids.as_mut_slice() else { unreachable!("three children") };

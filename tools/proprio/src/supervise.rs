@@ -23,6 +23,7 @@ use std::os::fd::{AsRawFd, FromRawFd, OwnedFd};
 use std::os::unix::process::CommandExt;
 use std::path::{Path, PathBuf};
 use std::process::{Child, ChildStdout, ExitStatus, Stdio};
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc;
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
@@ -213,9 +214,9 @@ impl Service {
     }
 
     /// Waits for what `self.spec.ready` names; the board's pseudo-terminal for
-    /// [`Readiness::Pty`]. A child that exits first, a status that does not read and a wait
-    /// past its time are errors naming the child.
-    pub fn wait_ready(&mut self) -> anyhow::Result<Option<String>> {
+    /// [`Readiness::Pty`]. A child that exits first, a status that does not read, a wait past
+    /// its time and `stop` raised (Ctrl-C during start-up) are errors naming the child.
+    pub fn wait_ready(&mut self, stop: &AtomicBool) -> anyhow::Result<Option<String>> {
         let (timeout, what) = match self.spec.ready {
             Readiness::Started => return Ok(None),
             Readiness::Ready(t) => (t, "that it is ready"),
@@ -223,6 +224,9 @@ impl Service {
         };
         let end = Instant::now() + timeout;
         loop {
+            if stop.load(Ordering::Relaxed) {
+                bail!("interrupted while the {} was starting", self.name());
+            }
             match self.statuses.recv_timeout(Duration::from_millis(50)) {
                 Ok(Ok(ChildStatus::Ready)) if matches!(self.spec.ready, Readiness::Ready(_)) => {
                     return Ok(None)
@@ -324,17 +328,22 @@ impl Drop for Service {
     }
 }
 
-/// Starts `specs` in order, each once the one before it is ready (on an error, the ones started
-/// are stopped); `on_pty` is told the board's pseudo-terminal when it reports it.
+/// Starts `specs` in order, each once the one before it is ready (on an error, or `stop`
+/// raised, the ones started are stopped); `on_pty` is told the board's pseudo-terminal when it
+/// reports it.
 pub fn start_all(
     specs: &[ChildSpec],
+    stop: &AtomicBool,
     mut on_pty: impl FnMut(&str),
 ) -> anyhow::Result<Vec<Service>> {
     let mut started: Vec<Service> = Vec::with_capacity(specs.len());
     let mut pty: Option<String> = None;
     for spec in specs {
+        if stop.load(Ordering::Relaxed) {
+            bail!("interrupted before the {} started", spec.name);
+        }
         let mut service = Service::start(spec, pty.as_deref())?;
-        if let Some(path) = service.wait_ready()? {
+        if let Some(path) = service.wait_ready(stop)? {
             on_pty(&path);
             pty = Some(path);
         }
@@ -467,6 +476,8 @@ mod tests {
     }
 
     const WAIT: Duration = Duration::from_secs(10);
+    /// A stop flag nobody raises.
+    static NEVER: AtomicBool = AtomicBool::new(false);
 
     #[test]
     fn the_supervisor_gets_each_status_typed() {
@@ -479,7 +490,7 @@ mod tests {
                echo '{"status":"fell","time_s":0.25}' >&$PROPRIO_STATUS_FD"#,
         )
         .unwrap();
-        assert_eq!(board.wait_ready().unwrap().as_deref(), Some("/dev/pts/42"));
+        assert_eq!(board.wait_ready(&NEVER).unwrap().as_deref(), Some("/dev/pts/42"));
         let status = loop {
             if let Some(s) = board.exited().unwrap() {
                 break s;
@@ -499,7 +510,7 @@ mod tests {
         )
         .unwrap();
         let t0 = Instant::now();
-        assert_eq!(observer.wait_ready().unwrap(), None);
+        assert_eq!(observer.wait_ready(&NEVER).unwrap(), None);
         assert!(t0.elapsed() >= Duration::from_millis(150), "ready only on the status");
         assert!(observer.stop(GRACE).is_ok());
     }
@@ -508,17 +519,17 @@ mod tests {
     fn a_child_that_says_nothing_or_garbles_is_named() {
         let mut quiet =
             shell("observer", Readiness::Ready(Duration::from_millis(300)), "sleep 5").unwrap();
-        let e = quiet.wait_ready().unwrap_err().to_string();
+        let e = quiet.wait_ready(&NEVER).unwrap_err().to_string();
         assert!(e.contains("the observer did not report that it is ready within"), "{e}");
 
         let mut gone = shell("behavior", Readiness::Ready(WAIT), "exit 3").unwrap();
-        let e = gone.wait_ready().unwrap_err().to_string();
+        let e = gone.wait_ready(&NEVER).unwrap_err().to_string();
         assert!(e.contains("the behavior exited unexpectedly") && e.contains('3'), "{e}");
 
         let mut garbled =
             shell("board", Readiness::Pty(WAIT), "echo 'PTY /dev/pts/1' >&$PROPRIO_STATUS_FD")
                 .unwrap();
-        let e = garbled.wait_ready().unwrap_err().to_string();
+        let e = garbled.wait_ready(&NEVER).unwrap_err().to_string();
         assert!(
             e.contains("the board's status does not read") && e.contains("PTY /dev/pts/1"),
             "{e}"

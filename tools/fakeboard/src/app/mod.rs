@@ -48,11 +48,12 @@ const READ_TIMEOUT: Duration = Duration::from_millis(10);
 /// Runs the simulated board until `--seconds` or SIGINT/SIGTERM (the body of
 /// `proprio-fakeboard` and `proprio fakeboard`). The caller installs the tracing subscriber.
 pub fn run(args: Args) -> Result<()> {
+    // First: a signal during start-up is a clean stop too, not death by SIGINT.
+    let stop = stop_on_signals()?;
     let robot: RobotConfig = proprio_config::load(&args.robot)?;
     let config = args.board_config()?;
     let pace = args.pace_rule()?;
     let mut board = Board::new(&robot, &config).map_err(|e| args.name_flag(e))?;
-    let stop = stop_on_signals()?;
     let mut link = open_link(&args)?;
     let mut logs = Logs::create(&args)?;
     let reader = Reader::start(&link)?;

@@ -78,7 +78,7 @@ pub(super) fn run_processes(
     let flags = Arc::new(Flags::default());
 
     // On an early error the children started are stopped.
-    let mut kids = start_all(&children(args, plan, &prefix), |pty| {
+    let mut kids = start_all(&children(args, plan, &prefix), stop, |pty| {
         info!(%pty, %prefix, "simulated board up");
     })?;
 
