@@ -18,14 +18,21 @@
 //! A recording whose recorder dropped messages is refused unless `--allow-gaps`; with it, the
 //! fit uses only the gap-free segments (a missing state splits the data, a missing command
 //! leaves its ticks out), and says how much was missing.
+//!
+//! Data it cannot use is refused unless `--force`: a recording whose world's truth has a toe or
+//! the body touching the terrain (the legs were not swinging free: a free-swing run holds the
+//! body up, `[world] fixed_body = true`), and an estimate that is not physical (an inertia,
+//! the torque constant or the resistance not positive, a negative delay) — then no fragment is
+//! written.
 
 use anyhow::{bail, Context};
 use indicatif::{ProgressBar, ProgressStyle};
 use proprio_config::{cli, RobotConfig};
 use proprio_recording::Recording;
+use proprio_sim::Event;
 use proprio_sysid::{
     identify, recording_gaps, robot_toml_fragment, DataOptions, Dataset, FitRequest, Param,
-    Progress, Report, SysidConfig,
+    Progress, Report, SysidConfig, Values,
 };
 use std::path::PathBuf;
 
@@ -64,6 +71,38 @@ pub struct SysidArgs {
     /// Print the result as one JSON object (no table, no progress bar).
     #[arg(long)]
     pub json: bool,
+    /// Fit a recording that is not a free-swing run (its truth has contacts with the
+    /// terrain), and write an estimate that is not physical.
+    #[arg(long)]
+    pub force: bool,
+}
+
+/// Why a recording is not a free-swing identification run: the first contact with the
+/// terrain in its truth, if any (a recording without truth — a real robot's — passes).
+fn not_free_swing(rec: &Recording) -> Option<String> {
+    rec.truth.iter().find_map(|(_, e)| match e.event {
+        Event::ToeFirstContact { leg, kind } => {
+            Some(format!("toe {leg} touched the {kind} at {:.3} s", e.time_s))
+        }
+        Event::BodyContact { kind } => {
+            Some(format!("the body touched the {kind} at {:.3} s", e.time_s))
+        }
+        _ => None,
+    })
+}
+
+/// The parameters of an estimate that are not physical, in words (none: it is).
+fn unphysical(v: &Values) -> Vec<String> {
+    let mut bad = Vec::new();
+    for (name, value) in [("I1", v.i1), ("I2", v.i2), ("Jr", v.jr), ("Kt", v.kt), ("R", v.r)] {
+        if !(value.is_finite() && value > 0.0) {
+            bad.push(format!("{name} = {value:.4e}"));
+        }
+    }
+    if !(v.delay_ms.is_finite() && v.delay_ms >= 0.0) {
+        bad.push(format!("delay = {:.3} ms", v.delay_ms));
+    }
+    bad
 }
 
 pub fn run(a: &SysidArgs) -> anyhow::Result<()> {
@@ -98,6 +137,17 @@ pub fn run(a: &SysidArgs) -> anyhow::Result<()> {
         recording_gaps(&source, dropped.total(), dropped.state, dropped.command, a.allow_gaps)?
     {
         eprintln!("proprio sysid: {warning}");
+    }
+    if let Some(contact) = not_free_swing(&rec) {
+        if !a.force {
+            bail!(
+                "{}: not a free-swing identification run ({contact}): sysid needs legs \
+                 swinging in free air (e.g. `proprio sim --in-process --scenario \
+                 config/scenarios/free-swing-ramp.toml`); --force to fit it anyway",
+                a.recording.display()
+            );
+        }
+        warn(&format!("not a free-swing run ({contact}); fitting it anyway (--force)"));
     }
     let states: Vec<_> = rec.states.iter().map(|(_, s)| *s).collect();
     let commands: Vec<_> = rec.commands.iter().map(|(_, c)| *c).collect();
@@ -146,6 +196,18 @@ pub fn run(a: &SysidArgs) -> anyhow::Result<()> {
     })?;
     bar.finish_and_clear();
 
+    let bad = unphysical(&report.estimate);
+    if !bad.is_empty() {
+        if !a.force {
+            bail!(
+                "{}: the estimate is not physical ({}): no fragment written; the data cannot \
+                 identify these parameters (--force to write it anyway)",
+                a.recording.display(),
+                bad.join(", ")
+            );
+        }
+        warn(&format!("the estimate is not physical ({}); writing it (--force)", bad.join(", ")));
+    }
     let out = a.out.clone().unwrap_or_else(|| {
         a.recording.parent().unwrap_or_else(|| std::path::Path::new(".")).join("sysid-robot.toml")
     });
@@ -164,6 +226,12 @@ pub fn run(a: &SysidArgs) -> anyhow::Result<()> {
         println!("\nrobot.toml fragment: {}", out.display());
     }
     Ok(())
+}
+
+/// A warning on stderr, best effort (also with `--json`, whose document is on stdout).
+fn warn(message: &str) {
+    use std::io::Write;
+    let _ = writeln!(std::io::stderr().lock(), "proprio sysid: warning: {message}");
 }
 
 fn print_table(r: &Report) {
@@ -220,5 +288,22 @@ fn fmt(v: f64) -> String {
         format!("{v:.4e}")
     } else {
         format!("{v:.4}")
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn an_estimate_with_a_negative_inertia_is_not_physical() {
+        let good = Values { i1: 1e-4, i2: 2e-4, kt: 0.1, jr: 3e-5, r: 0.2, delay_ms: 1.0 };
+        assert!(unphysical(&good).is_empty());
+        let bad = Values { i2: -2e-4, delay_ms: -0.5, ..good };
+        let words = unphysical(&bad);
+        assert_eq!(words.len(), 2, "{words:?}");
+        assert!(words[0].starts_with("I2 = -2"), "{words:?}");
+        assert!(words[1].starts_with("delay = -0.5"), "{words:?}");
+        assert_eq!(unphysical(&Values { kt: f64::NAN, ..good }).len(), 1);
     }
 }
