@@ -217,6 +217,24 @@ fn ctrl_c_at_a_terminal_stops_every_child_once_and_the_run_so_far_is_summarised(
         assert!(stdout.contains("ended by interrupted"), "{stdout}");
         assert_eq!(gone(&prefix), Vec::<String>::new());
     }
+    // Ctrl-C while the children are still starting: refused cleanly, nothing left behind.
+    let dir = TempDir::new("ctrl-c-start");
+    let prefix = unique_prefix("ctrl-c-start");
+    let mut cmd = sim_command(&dir.0, &prefix, "60");
+    cmd.stdout(Stdio::piped()).stderr(Stdio::piped());
+    let run = Run::spawn(cmd, true, &prefix);
+    pid_of(&[&dir.0.display().to_string(), " observer "]);
+    for _ in 0..3 {
+        // SAFETY: kill(2) on the process group this test's own child leads.
+        unsafe { libc::kill(-run.pid(), libc::SIGINT) };
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    let out = run.output();
+    let stderr = stderr_of(&out);
+    assert_eq!(out.status.code(), Some(1), "{stderr}");
+    assert!(last_error(&stderr).starts_with("proprio: interrupted"), "{stderr}");
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    assert_eq!(gone(&prefix), Vec::<String>::new());
 }
 
 /// Issue 17.2: a child killed mid-run (SIGKILL of the behavior). The run fails naming it and
@@ -493,4 +511,36 @@ fn a_prefix_in_use_is_refused_naming_it() {
     drop(squatter);
     // Free again: a prefix a process used and left is not in use.
     assert!(proprio_bus::nodes_under(&prefix).unwrap().is_empty());
+}
+
+/// Issue 17.7: `proprio sysid` on a recording it cannot use — legs on the ground, not swinging
+/// free — refuses to fit it without `--force`, saying why, and writes no fragment.
+#[test]
+fn sysid_refuses_a_recording_with_legs_on_the_ground() {
+    let _slot = realtime_slot();
+    let dir = TempDir::new("sysid-ground");
+    // Standing across a low step: the toes' first contacts with it are in the truth.
+    let scenario = dir.path("step.toml");
+    let step = "[world.stairs]\nstart_x = 0.0\nrise = 0.03\nrun = 0.5\ncount = 1\n";
+    std::fs::write(&scenario, step).unwrap();
+    let mut c = with_configs("sim");
+    c.args(["--in-process", "--seconds", "1"]).arg("--scenario").arg(&scenario);
+    c.arg("--out").arg(&dir.0);
+    let out = c.output().unwrap();
+    assert!(out.status.success(), "{}", stderr_of(&out));
+    let out = proprio()
+        .arg("sysid")
+        .arg(dir.path("recording.mcap"))
+        .arg("--robot")
+        .arg(config("robot.toml"))
+        .arg("--sysid-config")
+        .arg(config("sysid.toml"))
+        .args(["--starts", "1"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1), "{}", stderr_of(&out));
+    let last = last_error(&stderr_of(&out));
+    assert!(last.contains("not a free-swing identification run"), "{last}");
+    assert!(last.contains("touched the landing") && last.contains("--force"), "{last}");
+    assert!(!dir.path("sysid-robot.toml").exists(), "no fragment from data it cannot use");
 }
