@@ -16,6 +16,7 @@ use crate::config::GatewayConfig;
 use crate::link::{Inbound, Limits, Link, Reply};
 use crate::report::GatewayReport;
 use anyhow::{anyhow, Context};
+use proprio_bus::status::ChildStatus;
 use proprio_bus::{
     monotonic_ns, Bus, Command, LinkHealth, Publisher, State, Subscriber, Topic, Wake,
 };
@@ -70,6 +71,12 @@ struct Ports {
 
 /// Runs the gateway until a signal or `--seconds`.
 pub fn run(args: &GatewayArgs) -> anyhow::Result<()> {
+    // First: a signal during start-up is a clean stop too, not death by SIGINT.
+    let stop = Arc::new(AtomicBool::new(false));
+    for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+        signal_hook::flag::register(sig, Arc::clone(&stop))
+            .context("cannot install signal handler")?;
+    }
     let robot: RobotConfig = proprio_config::load(&args.robot)?;
     let mut cfg: GatewayConfig = proprio_config::load(&args.config)?;
     if let Some(port) = &args.port {
@@ -104,11 +111,6 @@ pub fn run(args: &GatewayArgs) -> anyhow::Result<()> {
         health: bus.publisher::<LinkHealth>(Topic::Link)?,
         latest: None,
     };
-    let stop = Arc::new(AtomicBool::new(false));
-    for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
-        signal_hook::flag::register(sig, Arc::clone(&stop))
-            .context("cannot install signal handler")?;
-    }
     let until = args.seconds.map(|s| Instant::now() + Duration::from_secs_f64(s));
     let stopping = || stop.load(Ordering::Relaxed) || until.is_some_and(|t| Instant::now() >= t);
 
@@ -309,6 +311,10 @@ fn serve(
                             board_id = hello.board_id,
                             "board hello accepted"
                         );
+                        // A supervisor waits for this to know a board is there.
+                        if let Err(e) = proprio_bus::status::send(&ChildStatus::Linked) {
+                            warn!("{e}");
+                        }
                     }
                     Inbound::Hello { verdict: Err(mismatch), .. } => {
                         failure = Some(Err(anyhow!("refusing the board: {mismatch}")));

@@ -23,6 +23,7 @@ use std::os::fd::{AsRawFd, FromRawFd, OwnedFd};
 use std::os::unix::process::CommandExt;
 use std::path::{Path, PathBuf};
 use std::process::{Child, ChildStdout, ExitStatus, Stdio};
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc;
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
@@ -158,13 +159,23 @@ impl Service {
             Output::CaptureStdout => cmd.stdout(Stdio::piped()),
         };
         let priority = spec.realtime;
-        // SAFETY: prctl(2), fcntl(2) and sched_setscheduler(2) are async-signal-safe; the
-        // closure allocates nothing and touches no state of the parent. A child is sent SIGTERM
-        // when the supervisor's thread dies; the status pipe's write end (opened close-on-exec,
-        // like every other descriptor of ours) is kept open across the exec.
+        // SAFETY: getpid(2) has no preconditions.
+        let parent = unsafe { libc::getpid() };
+        // SAFETY: prctl(2), getppid(2), fcntl(2) and sched_setscheduler(2) are
+        // async-signal-safe; the closure allocates nothing (`from_raw_os_error` does not) and
+        // touches no state of the parent. A child is sent SIGTERM when the supervisor's thread
+        // dies — and stops as on Ctrl-C, writing its report; a supervisor that died between the
+        // fork and the prctl is caught by the parent check (the child was re-parented). The
+        // status pipe's write end (opened close-on-exec, like every other descriptor of ours)
+        // is kept open across the exec.
         unsafe {
             cmd.pre_exec(move || {
-                libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM);
+                if libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM) == -1 {
+                    return Err(std::io::Error::last_os_error());
+                }
+                if libc::getppid() != parent {
+                    return Err(std::io::Error::from_raw_os_error(libc::ESRCH));
+                }
                 if libc::fcntl(fd, libc::F_SETFD, 0) == -1 {
                     return Err(std::io::Error::last_os_error());
                 }
@@ -203,9 +214,9 @@ impl Service {
     }
 
     /// Waits for what `self.spec.ready` names; the board's pseudo-terminal for
-    /// [`Readiness::Pty`]. A child that exits first, a status that does not read and a wait
-    /// past its time are errors naming the child.
-    pub fn wait_ready(&mut self) -> anyhow::Result<Option<String>> {
+    /// [`Readiness::Pty`]. A child that exits first, a status that does not read, a wait past
+    /// its time and `stop` raised (Ctrl-C during start-up) are errors naming the child.
+    pub fn wait_ready(&mut self, stop: &AtomicBool) -> anyhow::Result<Option<String>> {
         let (timeout, what) = match self.spec.ready {
             Readiness::Started => return Ok(None),
             Readiness::Ready(t) => (t, "that it is ready"),
@@ -213,6 +224,9 @@ impl Service {
         };
         let end = Instant::now() + timeout;
         loop {
+            if stop.load(Ordering::Relaxed) {
+                bail!("interrupted while the {} was starting", self.name());
+            }
             match self.statuses.recv_timeout(Duration::from_millis(50)) {
                 Ok(Ok(ChildStatus::Ready)) if matches!(self.spec.ready, Readiness::Ready(_)) => {
                     return Ok(None)
@@ -314,17 +328,22 @@ impl Drop for Service {
     }
 }
 
-/// Starts `specs` in order, each once the one before it is ready (on an error, the ones started
-/// are stopped); `on_pty` is told the board's pseudo-terminal when it reports it.
+/// Starts `specs` in order, each once the one before it is ready (on an error, or `stop`
+/// raised, the ones started are stopped); `on_pty` is told the board's pseudo-terminal when it
+/// reports it.
 pub fn start_all(
     specs: &[ChildSpec],
+    stop: &AtomicBool,
     mut on_pty: impl FnMut(&str),
 ) -> anyhow::Result<Vec<Service>> {
     let mut started: Vec<Service> = Vec::with_capacity(specs.len());
     let mut pty: Option<String> = None;
     for spec in specs {
+        if stop.load(Ordering::Relaxed) {
+            bail!("interrupted before the {} started", spec.name);
+        }
         let mut service = Service::start(spec, pty.as_deref())?;
-        if let Some(path) = service.wait_ready()? {
+        if let Some(path) = service.wait_ready(stop)? {
             on_pty(&path);
             pty = Some(path);
         }
@@ -337,22 +356,12 @@ pub fn start_all(
 /// order — and returns the first failure: a child that exited non-zero, or could not be
 /// stopped.
 pub fn stop_all(services: &mut [Service]) -> Option<anyhow::Error> {
-    let order = services
-        .iter()
-        .enumerate()
-        .filter(|(_, s)| s.spec.stop_first)
-        .map(|(i, _)| i)
-        .chain((0..services.len()).rev().filter(|&i| !services[i].spec.stop_first))
-        .collect::<Vec<_>>();
     let mut failure = None;
-    for i in order {
-        let service = &mut services[i];
-        match service.stop(GRACE) {
+    for (name, stopped) in stop_each(services) {
+        match stopped {
             Ok(s) if s.success() => {}
             Ok(s) => {
-                failure.get_or_insert_with(|| {
-                    anyhow!("the {} failed while stopping ({s})", service.name())
-                });
+                failure.get_or_insert_with(|| anyhow!("the {name} failed while stopping ({s})"));
             }
             Err(e) => {
                 failure.get_or_insert(e);
@@ -360,6 +369,26 @@ pub fn stop_all(services: &mut [Service]) -> Option<anyhow::Error> {
         }
     }
     failure
+}
+
+/// Stops every child in [`stop_all`]'s order; each one's name and exit status (or why it could
+/// not be stopped), in that order. A child that had already exited — on its own, or on a
+/// terminal's Ctrl-C that reached it first — gives the status it exited with.
+pub fn stop_each(services: &mut [Service]) -> Vec<(&'static str, anyhow::Result<ExitStatus>)> {
+    let order = services
+        .iter()
+        .enumerate()
+        .filter(|(_, s)| s.spec.stop_first)
+        .map(|(i, _)| i)
+        .chain((0..services.len()).rev().filter(|&i| !services[i].spec.stop_first))
+        .collect::<Vec<_>>();
+    order
+        .into_iter()
+        .map(|i| {
+            let service = &mut services[i];
+            (service.name(), service.stop(GRACE))
+        })
+        .collect()
 }
 
 /// The report `who` wrote to `path`, read with the type it was written with: a missing file, a
@@ -447,6 +476,8 @@ mod tests {
     }
 
     const WAIT: Duration = Duration::from_secs(10);
+    /// A stop flag nobody raises.
+    static NEVER: AtomicBool = AtomicBool::new(false);
 
     #[test]
     fn the_supervisor_gets_each_status_typed() {
@@ -459,7 +490,7 @@ mod tests {
                echo '{"status":"fell","time_s":0.25}' >&$PROPRIO_STATUS_FD"#,
         )
         .unwrap();
-        assert_eq!(board.wait_ready().unwrap().as_deref(), Some("/dev/pts/42"));
+        assert_eq!(board.wait_ready(&NEVER).unwrap().as_deref(), Some("/dev/pts/42"));
         let status = loop {
             if let Some(s) = board.exited().unwrap() {
                 break s;
@@ -479,7 +510,7 @@ mod tests {
         )
         .unwrap();
         let t0 = Instant::now();
-        assert_eq!(observer.wait_ready().unwrap(), None);
+        assert_eq!(observer.wait_ready(&NEVER).unwrap(), None);
         assert!(t0.elapsed() >= Duration::from_millis(150), "ready only on the status");
         assert!(observer.stop(GRACE).is_ok());
     }
@@ -488,17 +519,17 @@ mod tests {
     fn a_child_that_says_nothing_or_garbles_is_named() {
         let mut quiet =
             shell("observer", Readiness::Ready(Duration::from_millis(300)), "sleep 5").unwrap();
-        let e = quiet.wait_ready().unwrap_err().to_string();
+        let e = quiet.wait_ready(&NEVER).unwrap_err().to_string();
         assert!(e.contains("the observer did not report that it is ready within"), "{e}");
 
         let mut gone = shell("behavior", Readiness::Ready(WAIT), "exit 3").unwrap();
-        let e = gone.wait_ready().unwrap_err().to_string();
+        let e = gone.wait_ready(&NEVER).unwrap_err().to_string();
         assert!(e.contains("the behavior exited unexpectedly") && e.contains('3'), "{e}");
 
         let mut garbled =
             shell("board", Readiness::Pty(WAIT), "echo 'PTY /dev/pts/1' >&$PROPRIO_STATUS_FD")
                 .unwrap();
-        let e = garbled.wait_ready().unwrap_err().to_string();
+        let e = garbled.wait_ready(&NEVER).unwrap_err().to_string();
         assert!(
             e.contains("the board's status does not read") && e.contains("PTY /dev/pts/1"),
             "{e}"
