@@ -65,7 +65,12 @@ fn coriolis_from_derivative(dm: &[Mat2; 2], dtheta: Vec2) -> Mat2 {
 
 /// Gravity torque `G = ∂V/∂θ` for body pitch `pitch` (the gravity part of N).
 pub fn gravity(p: &LegParams, k: &LegKinematics, pitch: f64) -> Vec2 {
-    let gb = gravity_in_leg_frame(p.g, pitch);
+    gravity_from(p, k, gravity_in_leg_frame(p.g, pitch))
+}
+
+/// The same for gravity `gb` already in the leg frame ([`gravity_in_leg_frame`]): an
+/// integrator holds the pitch over a step and takes its sine and cosine once.
+pub fn gravity_from(p: &LegParams, k: &LegKinematics, gb: Vec2) -> Vec2 {
     let mut g = Vec2::zeros();
     for i in 0..2 {
         // Upper link i moves only with θ_i: ∂c_ui/∂θ_i = (l1/2)·w(θ_i).
@@ -133,10 +138,22 @@ pub fn forward_dynamics(
     toe_force: Vec2,
     pitch: f64,
 ) -> Accel {
+    forward_dynamics_in(p, s, tau, toe_force, gravity_in_leg_frame(p.g, pitch))
+}
+
+/// [`forward_dynamics`] with gravity `gb` already in the leg frame
+/// ([`gravity_in_leg_frame`]`(p.g, pitch)`): the same result bit for bit.
+pub fn forward_dynamics_in(
+    p: &LegParams,
+    s: &LegState,
+    tau: Vec2,
+    toe_force: Vec2,
+    gb: Vec2,
+) -> Accel {
     let k = LegKinematics::new(p, s.theta);
     let m = mass_matrix(p, &k);
     let c = coriolis_matrix(p, &k, s.dtheta);
-    let n_smooth = gravity(p, &k, pitch)
+    let n_smooth = gravity_from(p, &k, gb)
         + joint_damping(p, &k) * s.dtheta
         + friction::motor_viscous(p, s.dtheta);
     // Everything but the motors' Coulomb and static friction, which depends on it.
@@ -152,9 +169,21 @@ pub fn forward_dynamics_reduced(
     toe_force: Vec2,
     pitch: f64,
 ) -> Accel {
+    forward_dynamics_reduced_in(p, s, tau, toe_force, gravity_in_leg_frame(p.g, pitch))
+}
+
+/// [`forward_dynamics_reduced`] with gravity `gb` already in the leg frame: the same result bit
+/// for bit.
+pub fn forward_dynamics_reduced_in(
+    p: &LegParams,
+    s: &LegState,
+    tau: Vec2,
+    toe_force: Vec2,
+    gb: Vec2,
+) -> Accel {
     let k = LegKinematics::new(p, s.theta);
     let m = mass_matrix(p, &k);
-    let h = tau + k.jacobian().transpose() * toe_force - gravity(p, &k, pitch);
+    let h = tau + k.jacobian().transpose() * toe_force - gravity_from(p, &k, gb);
     Accel { ddtheta: solve_spd(&m, h), stuck: [false; 2], hold: h }
 }
 

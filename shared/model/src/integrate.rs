@@ -8,11 +8,11 @@
 //! otherwise kinetic friction would make it chatter around zero. Stopping is an inelastic
 //! impulse on that motor alone (see `stop_motors`), so it only ever removes energy.
 
-use crate::dynamics::{forward_dynamics, forward_dynamics_reduced, mass_matrix, Accel};
+use crate::dynamics::{forward_dynamics_in, forward_dynamics_reduced_in, mass_matrix, Accel};
 use crate::friction::has_dry_friction;
 use crate::kinematics::LegKinematics;
 use crate::motor::motor_torque;
-use crate::{LegParams, LegState, Vec2};
+use crate::{gravity_in_leg_frame, LegParams, LegState, Vec2};
 
 /// Which leg model to integrate.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -89,10 +89,22 @@ impl Drive {
 
 /// `θ̈` of the chosen model at state `s` under `drive`.
 pub fn acceleration(p: &LegParams, model: ModelKind, s: &LegState, drive: &Drive) -> Accel {
+    acceleration_in(p, model, s, drive, gravity_in_leg_frame(p.g, drive.pitch))
+}
+
+/// [`acceleration`] with the drive's gravity `gb` in the leg frame already computed: the pitch
+/// is held over a step, so [`step`] takes its sine and cosine once, not at every evaluation.
+fn acceleration_in(
+    p: &LegParams,
+    model: ModelKind,
+    s: &LegState,
+    drive: &Drive,
+    gb: Vec2,
+) -> Accel {
     let tau = drive.actuation.torque(p, s.dtheta);
     match model {
-        ModelKind::Full => forward_dynamics(p, s, tau, drive.toe_force, drive.pitch),
-        ModelKind::Reduced => forward_dynamics_reduced(p, s, tau, drive.toe_force, drive.pitch),
+        ModelKind::Full => forward_dynamics_in(p, s, tau, drive.toe_force, gb),
+        ModelKind::Reduced => forward_dynamics_reduced_in(p, s, tau, drive.toe_force, gb),
     }
 }
 
@@ -105,20 +117,21 @@ pub fn step(
     drive: &Drive,
     dt: f64,
 ) -> LegState {
-    let mut first = acceleration(p, model, s, drive);
+    let gb = gravity_in_leg_frame(p.g, drive.pitch);
+    let mut first = acceleration_in(p, model, s, drive, gb);
     let mut start = *s;
     let s = &mut start;
     if first.stuck.iter().zip(s.dtheta.iter()).any(|(&stuck, &rate)| stuck && rate != 0.0) {
         // A held motor creeping below the stick threshold is held at exactly zero.
         stop_motors(p, s, first.stuck);
-        first = acceleration(p, model, s, drive);
+        first = acceleration_in(p, model, s, drive, gb);
     }
     let mut next = match integrator {
         Integrator::SemiImplicitEuler => {
             let dtheta = s.dtheta + first.ddtheta * dt;
             LegState::new(s.theta + dtheta * dt, dtheta)
         }
-        Integrator::Rk4 => rk4(p, model, s, drive, dt, first.ddtheta),
+        Integrator::Rk4 => rk4(p, model, s, drive, dt, gb, first.ddtheta),
     };
     if model == ModelKind::Full && has_dry_friction(p) {
         let stop = [0, 1].map(|i| {
@@ -155,9 +168,11 @@ fn rk4(
     s: &LegState,
     drive: &Drive,
     dt: f64,
+    gb: Vec2,
     a1: Vec2,
 ) -> LegState {
-    let at = |th: Vec2, dth: Vec2| acceleration(p, model, &LegState::new(th, dth), drive).ddtheta;
+    let at =
+        |th: Vec2, dth: Vec2| acceleration_in(p, model, &LegState::new(th, dth), drive, gb).ddtheta;
     let (q1, v1) = (s.dtheta, a1);
     let (q2, v2) = {
         let dth = s.dtheta + 0.5 * dt * v1;

@@ -60,8 +60,10 @@ pub struct LegKinematics {
     pub lower: [Vec2; 2],
     /// Columns `∂D_i/∂θj`.
     pub dlower: [[Vec2; 2]; 2],
-    /// Lower link angles `β_i`.
-    pub beta: [f64; 2],
+    /// `u(φ)` and `w(φ)` of the leg angle (the toe's direction and its derivative), kept for
+    /// [`LegCurvature`] so that it does not take `φ`'s sine and cosine again.
+    pub u_phi: Vec2,
+    pub w_phi: Vec2,
     /// Gradients `∂β_i/∂θ` (as 2-vectors over j).
     pub dbeta: [Vec2; 2],
 }
@@ -79,11 +81,16 @@ pub struct LegCurvature {
 impl LegCurvature {
     pub fn new(p: &LegParams, k: &LegKinematics) -> Self {
         let l1 = p.l1;
-        let (uf, wf) = (u(k.phi), w(k.phi));
+        let (uf, wf) = (k.u_phi, k.w_phi);
         let (r, dr, ddr) = (k.r, k.dr, k.ddr);
-        let ddp = [0, 1].map(|j| {
-            [0, 1].map(|m| 0.25 * (-r * uf + (S[j] + S[m]) * dr * wf + S[j] * S[m] * ddr * uf))
-        });
+        // Plain loops rather than nested `array::map`, which the compiler did not inline in
+        // this hot path (the model step's profile, docs/results.md §Where the time goes).
+        let mut ddp = [[Vec2::zeros(); 2]; 2];
+        for j in 0..2 {
+            for m in 0..2 {
+                ddp[j][m] = 0.25 * (-r * uf + (S[j] + S[m]) * dr * wf + S[j] * S[m] * ddr * uf);
+            }
+        }
         let l2sq = p.l2 * p.l2;
         let mut ddbeta = [Mat2::zeros(); 2];
         for i in 0..2 {
@@ -136,20 +143,21 @@ impl LegKinematics {
         let w_theta = [w(theta[0]), w(theta[1])];
         let knee = [l1 * u_theta[0], l1 * u_theta[1]];
 
-        let dp = [0, 1].map(|j| 0.5 * (r * wf + S[j] * dr * uf));
+        let dp = [0.5 * (r * wf + S[0] * dr * uf), 0.5 * (r * wf + S[1] * dr * uf)];
 
         let l2sq = l2 * l2;
         let mut lower = [Vec2::zeros(); 2];
         let mut dlower = [[Vec2::zeros(); 2]; 2];
-        let mut beta = [0.0; 2];
         let mut dbeta = [Vec2::zeros(); 2];
         for i in 0..2 {
             let d = toe - knee[i];
             // ∂D_i/∂θj = ∂P/∂θj − δ_ij·l1·w(θ_i).
-            let dd = [0, 1].map(|j| dp[j] - if i == j { l1 * w_theta[i] } else { Vec2::zeros() });
+            let mut dd = [Vec2::zeros(); 2];
+            for j in 0..2 {
+                dd[j] = dp[j] - if i == j { l1 * w_theta[i] } else { Vec2::zeros() };
+            }
             lower[i] = d;
             dlower[i] = dd;
-            beta[i] = d.y.atan2(d.x);
             dbeta[i] = Vec2::new(cross(d, dd[0]), cross(d, dd[1])) / l2sq;
         }
 
@@ -167,9 +175,18 @@ impl LegKinematics {
             dp,
             lower,
             dlower,
-            beta,
+            u_phi: uf,
+            w_phi: wf,
             dbeta,
         }
+    }
+
+    /// Lower link angle `β_i = atan2(D_z, D_x)`, rad. Computed on demand: the dynamics needs
+    /// only its derivatives ([`dbeta`](Self::dbeta)), and two `atan2` per evaluation were a
+    /// tenth of the simulation's time.
+    pub fn beta(&self, i: usize) -> f64 {
+        let d = self.lower[i];
+        d.y.atan2(d.x)
     }
 
     /// The Jacobian `J = ∂P/∂θ`; toe force F maps to motor torques as `τ = Jᵀ·F`.
