@@ -138,23 +138,24 @@ pub fn forward_dynamics(
     toe_force: Vec2,
     pitch: f64,
 ) -> Accel {
-    forward_dynamics_in(p, s, tau, toe_force, gravity_in_leg_frame(p.g, pitch))
+    let k = LegKinematics::new(p, s.theta);
+    forward_dynamics_in(p, &k, s, tau, toe_force, gravity_in_leg_frame(p.g, pitch))
 }
 
-/// [`forward_dynamics`] with gravity `gb` already in the leg frame
-/// ([`gravity_in_leg_frame`]`(p.g, pitch)`): the same result bit for bit.
+/// [`forward_dynamics`] with the kinematics `k` at `s.theta` and gravity `gb` in the leg frame
+/// ([`gravity_in_leg_frame`]`(p.g, pitch)`) already computed: the same result bit for bit.
 pub fn forward_dynamics_in(
     p: &LegParams,
+    k: &LegKinematics,
     s: &LegState,
     tau: Vec2,
     toe_force: Vec2,
     gb: Vec2,
 ) -> Accel {
-    let k = LegKinematics::new(p, s.theta);
-    let m = mass_matrix(p, &k);
-    let c = coriolis_matrix(p, &k, s.dtheta);
-    let n_smooth = gravity_from(p, &k, gb)
-        + joint_damping(p, &k) * s.dtheta
+    let m = mass_matrix(p, k);
+    let c = coriolis_matrix(p, k, s.dtheta);
+    let n_smooth = gravity_from(p, k, gb)
+        + joint_damping(p, k) * s.dtheta
         + friction::motor_viscous(p, s.dtheta);
     // Everything but the motors' Coulomb and static friction, which depends on it.
     let h = tau + k.jacobian().transpose() * toe_force - c * s.dtheta - n_smooth;
@@ -169,21 +170,22 @@ pub fn forward_dynamics_reduced(
     toe_force: Vec2,
     pitch: f64,
 ) -> Accel {
-    forward_dynamics_reduced_in(p, s, tau, toe_force, gravity_in_leg_frame(p.g, pitch))
+    let k = LegKinematics::new(p, s.theta);
+    forward_dynamics_reduced_in(p, &k, tau, toe_force, gravity_in_leg_frame(p.g, pitch))
 }
 
-/// [`forward_dynamics_reduced`] with gravity `gb` already in the leg frame: the same result bit
-/// for bit.
+/// [`forward_dynamics_reduced`] with the kinematics `k` at the state's `θ` and gravity `gb` in
+/// the leg frame already computed (the reduced model does not depend on `θ̇`): the same result
+/// bit for bit.
 pub fn forward_dynamics_reduced_in(
     p: &LegParams,
-    s: &LegState,
+    k: &LegKinematics,
     tau: Vec2,
     toe_force: Vec2,
     gb: Vec2,
 ) -> Accel {
-    let k = LegKinematics::new(p, s.theta);
-    let m = mass_matrix(p, &k);
-    let h = tau + k.jacobian().transpose() * toe_force - gravity_from(p, &k, gb);
+    let m = mass_matrix(p, k);
+    let h = tau + k.jacobian().transpose() * toe_force - gravity_from(p, k, gb);
     Accel { ddtheta: solve_spd(&m, h), stuck: [false; 2], hold: h }
 }
 

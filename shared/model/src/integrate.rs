@@ -89,22 +89,25 @@ impl Drive {
 
 /// `θ̈` of the chosen model at state `s` under `drive`.
 pub fn acceleration(p: &LegParams, model: ModelKind, s: &LegState, drive: &Drive) -> Accel {
-    acceleration_in(p, model, s, drive, gravity_in_leg_frame(p.g, drive.pitch))
+    let k = LegKinematics::new(p, s.theta);
+    acceleration_in(p, model, &k, s, drive, gravity_in_leg_frame(p.g, drive.pitch))
 }
 
 /// [`acceleration`] with the drive's gravity `gb` in the leg frame already computed: the pitch
 /// is held over a step, so [`step`] takes its sine and cosine once, not at every evaluation.
+/// The kinematics `k` are those at `s.theta`.
 fn acceleration_in(
     p: &LegParams,
     model: ModelKind,
+    k: &LegKinematics,
     s: &LegState,
     drive: &Drive,
     gb: Vec2,
 ) -> Accel {
     let tau = drive.actuation.torque(p, s.dtheta);
     match model {
-        ModelKind::Full => forward_dynamics_in(p, s, tau, drive.toe_force, gb),
-        ModelKind::Reduced => forward_dynamics_reduced_in(p, s, tau, drive.toe_force, gb),
+        ModelKind::Full => forward_dynamics_in(p, k, s, tau, drive.toe_force, gb),
+        ModelKind::Reduced => forward_dynamics_reduced_in(p, k, tau, drive.toe_force, gb),
     }
 }
 
@@ -117,14 +120,38 @@ pub fn step(
     drive: &Drive,
     dt: f64,
 ) -> LegState {
+    step_from(p, model, integrator, &LegKinematics::new(p, s.theta), s, drive, dt)
+}
+
+/// [`step`] for a caller that already has the leg's kinematics at the start of the step (the
+/// simulated world computes them for the contact search): the same result bit for bit,
+/// without computing them again. `k` should be [`LegKinematics::new`] at `s.theta` for link
+/// lengths of `p`; kinematics at another `θ` are not used (they are computed afresh).
+pub fn step_from(
+    p: &LegParams,
+    model: ModelKind,
+    integrator: Integrator,
+    k: &LegKinematics,
+    s: &LegState,
+    drive: &Drive,
+    dt: f64,
+) -> LegState {
+    let own;
+    let k = if k.theta == s.theta {
+        k
+    } else {
+        own = LegKinematics::new(p, s.theta);
+        &own
+    };
     let gb = gravity_in_leg_frame(p.g, drive.pitch);
-    let mut first = acceleration_in(p, model, s, drive, gb);
+    let mut first = acceleration_in(p, model, k, s, drive, gb);
     let mut start = *s;
     let s = &mut start;
     if first.stuck.iter().zip(s.dtheta.iter()).any(|(&stuck, &rate)| stuck && rate != 0.0) {
-        // A held motor creeping below the stick threshold is held at exactly zero.
-        stop_motors(p, s, first.stuck);
-        first = acceleration_in(p, model, s, drive, gb);
+        // A held motor creeping below the stick threshold is held at exactly zero; that moves
+        // only the rates, so `k` still holds.
+        stop_motors(p, Some(k), s, first.stuck);
+        first = acceleration_in(p, model, k, s, drive, gb);
     }
     let mut next = match integrator {
         Integrator::SemiImplicitEuler => {
@@ -138,7 +165,7 @@ pub fn step(
             let crossed = s.dtheta[i] != 0.0 && next.dtheta[i].signum() != s.dtheta[i].signum();
             crossed && !first.stuck[i] && first.hold[i].abs() <= p.tau_s
         });
-        stop_motors(p, &mut next, stop);
+        stop_motors(p, None, &mut next, stop);
     }
     next
 }
@@ -146,7 +173,8 @@ pub fn step(
 /// Stops the motors in `stop` by an impulse on their own coordinates only: the other motor's
 /// generalized momentum `(M·θ̇)_j` is kept, so `θ̇_j += M_ji/M_jj·θ̇_i`. An inelastic stop like
 /// this never adds energy (zeroing `θ̇_i` alone could, through the coupling `M_01`).
-fn stop_motors(p: &LegParams, s: &mut LegState, stop: [bool; 2]) {
+/// `k`, if given, are the kinematics at `s.theta` (the stop moves only the rates).
+fn stop_motors(p: &LegParams, k: Option<&LegKinematics>, s: &mut LegState, stop: [bool; 2]) {
     match stop {
         [false, false] => {}
         [true, true] => s.dtheta = Vec2::zeros(),
@@ -154,7 +182,10 @@ fn stop_motors(p: &LegParams, s: &mut LegState, stop: [bool; 2]) {
             let i = if stop[0] { 0 } else { 1 };
             let j = 1 - i;
             if s.dtheta[i] != 0.0 {
-                let m = mass_matrix(p, &LegKinematics::new(p, s.theta));
+                let m = match k {
+                    Some(k) => mass_matrix(p, k),
+                    None => mass_matrix(p, &LegKinematics::new(p, s.theta)),
+                };
                 s.dtheta[j] += m[(j, i)] / m[(j, j)] * s.dtheta[i];
                 s.dtheta[i] = 0.0;
             }
@@ -171,8 +202,10 @@ fn rk4(
     gb: Vec2,
     a1: Vec2,
 ) -> LegState {
-    let at =
-        |th: Vec2, dth: Vec2| acceleration_in(p, model, &LegState::new(th, dth), drive, gb).ddtheta;
+    let at = |th: Vec2, dth: Vec2| {
+        acceleration_in(p, model, &LegKinematics::new(p, th), &LegState::new(th, dth), drive, gb)
+            .ddtheta
+    };
     let (q1, v1) = (s.dtheta, a1);
     let (q2, v2) = {
         let dth = s.dtheta + 0.5 * dt * v1;

@@ -41,7 +41,7 @@ pub mod residual;
 
 pub use delay::{DelayError, DelayLine};
 pub use dynamics::{energy, forward_dynamics, forward_dynamics_reduced, Accel, Energy};
-pub use integrate::{step, Actuation, Drive, Integrator, ModelKind};
+pub use integrate::{step, step_from, Actuation, Drive, Integrator, ModelKind};
 pub use kinematics::{inverse_kinematics, IkError, LegKinematics};
 pub use params::LegParams;
 

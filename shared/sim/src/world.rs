@@ -43,8 +43,8 @@ use proprio_config::{Check, ConfigError, RobotConfig, Validate};
 use proprio_model::dynamics::mass_matrix;
 use proprio_model::motor::clamp_pwm;
 use proprio_model::{
-    inverse_kinematics, step, Actuation, DelayError, DelayLine, Drive, Integrator, LegKinematics,
-    LegParams, LegState, Mat2, ModelKind, Vec2,
+    inverse_kinematics, step_from, Actuation, DelayError, DelayLine, Drive, Integrator,
+    LegKinematics, LegParams, LegState, Mat2, ModelKind, Vec2,
 };
 use std::path::Path;
 
@@ -321,9 +321,13 @@ impl World {
         let mut net_m = 0.0;
         let mut toe_f = [Vec2::zeros(); 4];
         let mut treads = [None; 4];
+        // Each leg's kinematics at the start of the substep: the contact search's, and the
+        // first RK4 stage's (the legs do not move in between).
+        let mut kin = [None; 4];
 
         for leg in 0..4 {
             let (toe, r, k) = self.toe_world(leg);
+            kin[leg] = Some(k);
             let touches = self.side_terrain[leg % 2].touches(toe, self.contact.toe_radius);
             let mut f = Vec2::zeros();
             let (mut kind, mut deepest) = (ContactKind::None, 0.0);
@@ -396,8 +400,10 @@ impl World {
                 toe_force: rot.transpose() * toe_f[leg],
                 pitch: pitch_leg,
             };
+            let s = self.legs[leg];
+            let k = kin[leg].unwrap_or_else(|| LegKinematics::new(&p, s.theta));
             self.legs[leg] =
-                step(&p, ModelKind::Full, Integrator::Rk4, &self.legs[leg], &drive, self.dt);
+                step_from(&p, ModelKind::Full, Integrator::Rk4, &k, &s, &drive, self.dt);
         }
         if free {
             self.body_model.step(&mut self.body, net_f, net_m, self.g, self.dt);
