@@ -231,9 +231,7 @@ fn stopped_gateway_latches_the_board_watchdog_until_rearmed() {
     let mut holder = holder(&prefix);
 
     let status_of = |s: &BusState| Status(s.board_status);
-    let armed = |s: &BusState| {
-        status_of(s).contains(Status::ARMED) && !status_of(s).contains(Status::WATCHDOG_TIMEOUT)
-    };
+    let armed = |s: &BusState| status_of(s).driving();
     let wait_for = |pred: &dyn Fn(&BusState) -> bool, within: Duration| -> Option<BusState> {
         let end = Instant::now() + within;
         while Instant::now() < end {

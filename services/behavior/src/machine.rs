@@ -249,7 +249,7 @@ impl Behavior {
     /// newest `residuals` the observer published (from an earlier state).
     pub fn step(&mut self, state: &State, residuals: &Residuals, now_ns: u64) -> Output {
         let board = Status(state.board_status);
-        if board.contains(Status::ARMED) && !board.contains(Status::WATCHDOG_TIMEOUT) {
+        if board.driving() {
             self.armed_seen = true;
         }
         let t0 = *self.t0_us.get_or_insert(state.board_time_us);

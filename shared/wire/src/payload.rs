@@ -202,6 +202,12 @@ impl Status {
         self.0 & other.0 == other.0
     }
 
+    /// Whether the board drives its motors: armed and its watchdog not latched. Otherwise it
+    /// applies zero PWM, whatever was commanded.
+    pub const fn driving(self) -> bool {
+        self.contains(Status::ARMED) && !self.contains(Status::WATCHDOG_TIMEOUT)
+    }
+
     /// `self` with the bits of `other` set or cleared.
     #[must_use]
     pub const fn with(self, other: Status, on: bool) -> Status {
@@ -566,6 +572,9 @@ mod tests {
         assert!(s.contains(Status::WATCHDOG_TIMEOUT));
         assert!(!s.contains(Status::ARMED));
         assert_eq!((Status::ARMED | Status::WATCHDOG_TIMEOUT).0, 0b11);
+        assert!(Status::ARMED.driving());
+        assert!(!Status::NONE.driving() && !Status::WATCHDOG_TIMEOUT.driving());
+        assert!(!(Status::ARMED | Status::WATCHDOG_TIMEOUT).driving());
     }
 
     #[test]

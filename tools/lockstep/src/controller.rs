@@ -29,10 +29,7 @@ impl StandingPd {
 
 impl Controller for StandingPd {
     fn step(&mut self, s: &State, now_ns: u64) -> Command {
-        let status = proprio_wire::Status(s.board_status);
-        if status.contains(proprio_wire::Status::ARMED)
-            && !status.contains(proprio_wire::Status::WATCHDOG_TIMEOUT)
-        {
+        if proprio_wire::Status(s.board_status).driving() {
             self.armed_seen = true;
         }
         let mut pwm = [0.0; 8];

@@ -84,7 +84,7 @@ pub fn run(args: &HoldArgs) -> anyhow::Result<()> {
         let Some(s) = states.wait(Duration::from_millis(20))? else { continue };
         let status = Status(s.board_status);
         let latched = status.contains(Status::WATCHDOG_TIMEOUT);
-        if status.contains(Status::ARMED) && !latched {
+        if status.driving() {
             armed_seen = true;
         }
         if armed_seen && latched && !sum.latched_after_armed {

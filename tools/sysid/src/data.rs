@@ -139,7 +139,7 @@ fn input_at(
     opts: &DataOptions,
 ) -> Option<[f64; 8]> {
     let status = Status(s.board_status);
-    if !status.contains(Status::ARMED) || status.contains(Status::WATCHDOG_TIMEOUT) {
+    if !status.driving() {
         return Some([0.0; 8]);
     }
     let lag = opts.link_lag_ticks as u64;

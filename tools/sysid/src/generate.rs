@@ -67,7 +67,7 @@ impl RampPd {
 impl Controller for RampPd {
     fn step(&mut self, s: &State, now_ns: u64) -> Command {
         let status = Status(s.board_status);
-        if status.contains(Status::ARMED) && !status.contains(Status::WATCHDOG_TIMEOUT) {
+        if status.driving() {
             self.armed_seen = true;
         }
         let t0 = *self.start_us.get_or_insert(s.board_time_us);
