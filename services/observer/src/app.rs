@@ -12,20 +12,11 @@
 //! 3. every detection is traced at debug level, stair and obstacle detections at info;
 //! 4. on SIGINT/SIGTERM (or `--seconds`), write the report (`--report`).
 //!
-//! While the board reports its motors off (not armed, or its watchdog latched, in
-//! `State::board_status`) the observer is given zero PWM, which is what the board applies, and
-//! the status without its gait: the legs follow no schedule then (counted as `board_off`).
-//!
-//! # Pairing state, command and status
-//! A command source publishes, for each state it computes from, its [`BehaviorStatus`] and then
-//! its [`Command`], with `status.seq == command.seq` (as `proprio trot` and the lockstep
-//! crate's `TrotSchedule` do): the status that goes with a state is the one with the seq of the
-//! command whose `state_seq` is the state's. A status with another seq falls back to the newest
-//! one (a source that does not number them alike). When no command was computed from a state
-//! (the source skipped it, or was too slow), the newest command is used and the newest status
-//! *without its gait* — its phases belong to another sample, and offline residuals at the wrong
-//! phase would look like a stair — so that sample has online residuals but no offline ones and
-//! no schedule-based detections (counted as `status_unpaired`).
+//! Which command and status go with a state, and the zero PWM of a board whose motors are off,
+//! are decided by the pure [`Pairing`] (see [`crate::pairing`]), which the in-process runtime
+//! uses too; this shell only reads the topics into it, waits for a state's command, and counts
+//! the outcomes (`commands_matched`/`_newest`/`_none`, `status_none`, `status_unpaired`,
+//! `board_off` in the report).
 //!
 //! The loop never blocks on a slower process: a missing command or status is replaced as
 //! above (or, before the first one, zero PWM and standing), and states queued while it was
@@ -34,18 +25,18 @@
 //! kept for the report live in a list reserved at start ([`REPORT_DETECTIONS`]; later ones are
 //! counted only).
 
+use crate::pairing::{CommandMatch, Lookup, Pairing, StatusMatch};
 use crate::report::{DetectionEntry, ObserverReport};
 use crate::{Observer, ObserverConfig, SAMPLE_PERIOD_S};
 use anyhow::Context;
 use proprio_bus::status::{self, ChildStatus};
 use proprio_bus::{
-    monotonic_ns, qos, BehaviorStatus, Bus, Command, Detection, DetectionKind, GaitId, Publisher,
+    monotonic_ns, qos, BehaviorStatus, Bus, Command, Detection, DetectionKind, Publisher,
     Residuals, State, Subscriber, Topic, Wake,
 };
 use proprio_config::RobotConfig;
 use proprio_gait::GaitConfig;
 use proprio_gateway::latency::Histogram;
-use proprio_wire::Status;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
@@ -54,8 +45,6 @@ use tracing::{debug, info, info_span, warn};
 
 /// Detections the report lists at most (all are counted).
 pub const REPORT_DETECTIONS: usize = 4096;
-/// Commands and statuses remembered for pairing with their state.
-const HISTORY: usize = 16;
 
 /// `proprio-observer` / `proprio observer` arguments.
 #[derive(clap::Args, Debug, Clone)]
@@ -105,31 +94,6 @@ struct Counters {
     offline_valid: u64,
     online_valid: u64,
     detections_total: u64,
-}
-
-/// The samples of a topic seen most recently, to find the one that goes with a state.
-struct History<T: Copy> {
-    ring: [T; HISTORY],
-    len: usize,
-    next: usize,
-    newest: Option<T>,
-}
-
-impl<T: Copy + Default> History<T> {
-    fn new() -> Self {
-        Self { ring: [T::default(); HISTORY], len: 0, next: 0, newest: None }
-    }
-
-    fn push(&mut self, c: T) {
-        self.ring[self.next] = c;
-        self.next = (self.next + 1) % HISTORY;
-        self.len = (self.len + 1).min(HISTORY);
-        self.newest = Some(c);
-    }
-
-    fn find(&self, mut pred: impl FnMut(&T) -> bool) -> Option<T> {
-        self.ring[..self.len].iter().copied().find(|c| pred(c))
-    }
 }
 
 /// A topic read in order: `data` queues every sample (up to the subscriber's buffer) and is
@@ -216,8 +180,7 @@ pub fn run(args: &ObserverArgs) -> anyhow::Result<()> {
         observer: &mut observer,
         ports: &ports,
         wait: Duration::from_micros(args.command_wait_us),
-        commands: History::new(),
-        statuses: History::new(),
+        pairing: Pairing::new(),
         last_seq: None,
         n: Counters::default(),
         compute: Histogram::new(),
@@ -257,8 +220,7 @@ struct Loop<'a> {
     observer: &'a mut Observer,
     ports: &'a Ports,
     wait: Duration,
-    commands: History<Command>,
-    statuses: History<BehaviorStatus>,
+    pairing: Pairing,
     last_seq: Option<u64>,
     n: Counters,
     compute: Histogram,
@@ -278,38 +240,23 @@ impl Loop<'_> {
 
         let command = self.command_for(s)?;
         // The command source publishes its status before the command: read it after.
-        let statuses = &mut self.statuses;
-        self.ports.behavior.drain(|b| statuses.push(b))?;
-        let status = match (command, self.statuses.newest) {
-            (_, None) => {
-                self.n.status_none += 1;
-                BehaviorStatus::default()
-            }
-            (Some(c), Some(newest)) => {
-                self.statuses.find(|b| b.seq == c.seq).unwrap_or_else(|| {
-                    self.n.status_unpaired += 1;
-                    newest
-                })
-            }
-            (None, Some(newest)) => {
-                self.n.status_unpaired += 1;
-                BehaviorStatus { gait: GaitId::None.code(), ..newest }
-            }
-        };
-        let mut pwm = command.or(self.commands.newest).map_or([0.0; 8], |c| c.pwm);
-        // A board that is not driving its motors (disarmed, or its watchdog latched) applies
-        // zero PWM, whatever was commanded, and the legs follow no schedule.
-        let board = Status(s.board_status);
-        let status = if board.contains(Status::ARMED) && !board.contains(Status::WATCHDOG_TIMEOUT) {
-            status
-        } else {
-            self.n.board_off += 1;
-            pwm = [0.0; 8];
-            BehaviorStatus { gait: GaitId::None.code(), ..status }
-        };
+        let pairing = &mut self.pairing;
+        self.ports.behavior.drain(|b| pairing.push_status(b))?;
+        let inputs = self.pairing.inputs(s, command);
+        match inputs.command {
+            CommandMatch::Matched => self.n.commands_matched += 1,
+            CommandMatch::Newest => self.n.commands_newest += 1,
+            CommandMatch::None => self.n.commands_none += 1,
+        }
+        match inputs.status_match {
+            StatusMatch::Paired => {}
+            StatusMatch::Unpaired => self.n.status_unpaired += 1,
+            StatusMatch::None => self.n.status_none += 1,
+        }
+        self.n.board_off += u64::from(inputs.board_off);
 
         let t0 = monotonic_ns();
-        let r = *self.observer.step(s, &pwm, &status);
+        let r = *self.observer.step(s, &inputs.pwm, &inputs.status);
         let t1 = monotonic_ns();
         self.ports.residuals.send(r)?;
         self.compute.record_ns(t1.saturating_sub(t0));
@@ -328,30 +275,28 @@ impl Loop<'_> {
 
     /// The command computed from `s`, waiting for it a little; `None` if it did not come.
     fn command_for(&mut self, s: &State) -> anyhow::Result<Option<Command>> {
-        let commands = &mut self.commands;
-        self.ports.commands.drain(|c| commands.push(c))?;
+        self.read_commands()?;
         let deadline = Instant::now() + self.wait;
         loop {
-            if let Some(c) = self.commands.find(|c| c.state_seq == s.seq) {
-                self.n.commands_matched += 1;
-                return Ok(Some(c));
+            match self.pairing.lookup(s) {
+                Lookup::Found(c) => return Ok(Some(c)),
+                Lookup::Passed => return Ok(None),
+                Lookup::Pending => {}
             }
-            // A command computed from a later state: the one for `s` will not come.
-            let passed = self.commands.newest.is_some_and(|c| c.state_seq > s.seq);
             let now = Instant::now();
-            if passed || now >= deadline {
-                break;
+            if now >= deadline {
+                return Ok(None);
             }
             self.ports.commands.wait(deadline - now)?;
-            let commands = &mut self.commands;
-            self.ports.commands.drain(|c| commands.push(c))?;
+            self.read_commands()?;
         }
-        if self.commands.newest.is_some() {
-            self.n.commands_newest += 1;
-        } else {
-            self.n.commands_none += 1;
-        }
-        Ok(None)
+    }
+
+    /// Every command queued since the last call, into the pairing.
+    fn read_commands(&mut self) -> anyhow::Result<()> {
+        let pairing = &mut self.pairing;
+        self.ports.commands.drain(|c| pairing.push_command(c))?;
+        Ok(())
     }
 
     fn detected(&mut self, d: &Detection) {
@@ -415,17 +360,7 @@ mod tests {
     use super::*;
 
     #[test]
-    fn history_keeps_the_newest_and_finds_within_its_length() {
-        let mut h = History::<Command>::new();
-        assert!(h.newest.is_none() && h.find(|_| true).is_none());
-        for k in 0..40u64 {
-            h.push(Command { seq: k, state_seq: 100 + k, ..Command::default() });
-        }
-        assert_eq!(h.newest.map(|c| c.seq), Some(39));
-        assert_eq!(h.find(|c| c.state_seq == 139).map(|c| c.seq), Some(39));
-        assert_eq!(h.find(|c| c.state_seq == 124).map(|c| c.seq), Some(24));
-        // Older than the ring: gone.
-        assert!(h.find(|c| c.state_seq == 123).is_none());
+    fn kind_names() {
         assert_eq!(kind_name(Some(DetectionKind::Stair)), "stair");
         assert_eq!(kind_name(None), "unknown");
     }

@@ -10,8 +10,11 @@
 //! - [`detect`] — stair, obstacle and touchdown rules with debounce.
 //! - [`config`] — `config/observer.toml`.
 //! - [`ring`] — the fixed-size history rings.
+//! - [`pairing`] — which command and behavior status go with each state, and the zero PWM of
+//!   a board whose motors are off: the observer's inputs, decided alike by the observer
+//!   process and the in-process runtime (`tools/lockstep`).
 //! - [`app`] — the imperative shell run by `proprio-observer` and `proprio observer`: the
-//!   bus, pairing each state with its command and the behavior's status, tracing, the report.
+//!   bus read into the [`Pairing`], tracing, the report.
 //! - [`report`] — the exit report ([`ObserverReport`]), written here and read by the
 //!   supervisor.
 //!
@@ -36,6 +39,7 @@ pub mod detect;
 pub mod momentum;
 pub mod offline;
 pub mod online;
+pub mod pairing;
 pub mod report;
 pub mod ring;
 
@@ -44,6 +48,7 @@ pub use detect::{DetectSettings, Detector};
 pub use momentum::MomentumObserver;
 pub use offline::{OfflineBuild, OfflineError, OfflineReference, OfflineSettings, Sample};
 pub use online::{Applied, OnlineObserver, MAX_HORIZON};
+pub use pairing::{Inputs, Pairing};
 pub use report::ObserverReport;
 
 use detect::DetectInputs;

@@ -1,14 +1,17 @@
 //! The runtime in one process: the behavior and the observer on every state, in the order the
 //! processes run them — the behavior computes the command from the state and the newest
 //! residuals (those of the previous state), then the observer takes the state with that
-//! command and the behavior's status and publishes the residuals the behavior sees next.
+//! command and the behavior's status and publishes the residuals the behavior sees next. The
+//! observer's inputs come from the observer's own [`Pairing`], as in the observer process: a
+//! board whose motors are off (`proprio_wire::Status::driving`) applies zero PWM and the legs
+//! follow no gait.
 
 use crate::controller::Controller;
 use proprio_behavior::{Behavior, BehaviorError, ModeChange, Task};
 use proprio_bus::{BehaviorStatus, Command, Detection, Residuals, State};
 use proprio_config::RobotConfig;
 use proprio_gait::GaitConfig;
-use proprio_observer::{Observer, ObserverConfig, ObserverError};
+use proprio_observer::{Observer, ObserverConfig, ObserverError, Pairing};
 
 /// Detections and mode changes [`Runtime`] makes room for at construction.
 pub const EVENTS_RESERVED: usize = 4096;
@@ -27,6 +30,7 @@ pub enum RuntimeError {
 pub struct Runtime {
     behavior: Behavior,
     observer: Observer,
+    pairing: Pairing,
     residuals: Residuals,
     status: BehaviorStatus,
     detections: Vec<Detection>,
@@ -44,6 +48,7 @@ impl Runtime {
         Ok(Self {
             behavior: Behavior::new(robot, gait, task)?,
             observer: Observer::new(robot, observer, gait)?,
+            pairing: Pairing::new(),
             residuals: Residuals::default(),
             status: BehaviorStatus::default(),
             detections: Vec::with_capacity(EVENTS_RESERVED),
@@ -87,7 +92,8 @@ impl Controller for Runtime {
         if let Some(c) = out.change {
             self.changes.push(c);
         }
-        let r = self.observer.step(state, &out.command.pwm, &out.status);
+        let inputs = self.pairing.computed(state, out.command, out.status);
+        let r = self.observer.step(state, &inputs.pwm, &inputs.status);
         if r.detections_total > self.published {
             self.published = r.detections_total;
             self.detections.push(r.detection);

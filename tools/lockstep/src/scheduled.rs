@@ -12,8 +12,9 @@
 //! - [`ScheduledTrot`] — a [`Controller`] for the harness: the schedule plus the
 //!   [`Observer`] run on every state with the command just computed from it (what the
 //!   observer process pairs by `Command::state_seq`), or the one the board takes in
-//!   ([`ScheduledTrot::with_command_lag`]). It keeps the latest [`Residuals`] and every
-//!   [`Detection`].
+//!   ([`ScheduledTrot::with_command_lag`]), through the observer's own [`Pairing`] (so a board
+//!   whose motors are off gives it zero PWM, as in the observer process). It keeps the latest
+//!   [`Residuals`] and every [`Detection`].
 //! - [`hold_body_for_free_swing`] — a scenario's body held in the air, so the same trot is a
 //!   free swing (the paper's Table II set-up; `free-swing.toml` already holds it).
 //!
@@ -27,7 +28,7 @@ use proprio_config::RobotConfig;
 use proprio_gait::{GaitConfig, GaitError, Leg, Trot, TrotKind};
 use proprio_model::motor::pd;
 use proprio_model::{LegParams, Vec2};
-use proprio_observer::{Observer, ObserverConfig, ObserverError};
+use proprio_observer::{Observer, ObserverConfig, ObserverError, Pairing};
 use proprio_sim::Scenario;
 use proprio_wire::Status;
 
@@ -114,7 +115,7 @@ impl TrotSchedule {
     /// the board first reports itself armed (as `proprio hold` does).
     pub fn step(&mut self, state: &State, now_ns: u64) -> (Command, BehaviorStatus) {
         let board = Status(state.board_status);
-        if board.contains(Status::ARMED) && !board.contains(Status::WATCHDOG_TIMEOUT) {
+        if board.driving() {
             self.armed_seen = true;
         }
         let t = self.gait_time_s(state);
@@ -193,6 +194,7 @@ pub const MAX_COMMAND_LAG: usize = 8;
 pub struct ScheduledTrot {
     schedule: TrotSchedule,
     observer: Observer,
+    pairing: Pairing,
     /// Commands computed from the last states, newest at `lag_head`.
     lag_ring: [[f64; 8]; MAX_COMMAND_LAG + 1],
     lag_head: usize,
@@ -221,6 +223,7 @@ impl ScheduledTrot {
         Self {
             schedule,
             observer,
+            pairing: Pairing::new(),
             lag_ring: [[0.0; 8]; MAX_COMMAND_LAG + 1],
             lag_head: 0,
             lag: 0,
@@ -277,7 +280,9 @@ impl Controller for ScheduledTrot {
         self.lag_head = (self.lag_head + 1) % n;
         self.lag_ring[self.lag_head] = command.pwm;
         let pwm = self.lag_ring[(self.lag_head + n - self.lag) % n];
-        let r = self.observer.step(state, &pwm, &status);
+        // The lagged PWM with this state's status: the board applies it now (or nothing).
+        let inputs = self.pairing.computed(state, Command { pwm, ..command }, status);
+        let r = self.observer.step(state, &inputs.pwm, &inputs.status);
         // The observer publishes at most one new detection per sample.
         if r.detections_total > self.published {
             self.published = r.detections_total;
@@ -384,8 +389,10 @@ mod tests {
         let mut b = ScheduledTrot::new(&robot, &observer, &gait).unwrap().with_command_lag(2);
         let trot = *a.schedule().trot();
         for ms in 0..20 {
-            // Legs 10 ms behind the trot: small, changing commands.
+            // Legs 10 ms behind the trot: small, changing commands, to a board driving them
+            // (a board that is off gives the observer zero PWM, lagged or not).
             let mut s = state(ms);
+            s.board_status = Status::ARMED.0;
             for leg in Leg::ALL {
                 let t = (ms as f64 - 10.0) * 1e-3;
                 let th = trot.target_theta(&robot.leg_params(), leg, t).unwrap();
