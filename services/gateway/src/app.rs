@@ -192,10 +192,9 @@ fn sleep_unless(total: Duration, stopping: &impl Fn() -> bool) {
 /// One last command frame: zero PWM, drivers off.
 fn disarm(port: &mut TTYPort, link: &mut Link) {
     let mut out = [0u8; MAX_FRAME];
-    if let Ok(n) = link.disarm_frame(&mut out) {
-        match port.write_all(&out[..n]) {
-            Ok(()) => link.written(None, monotonic_ns()),
-            Err(e) => warn!(error = %e, "cannot send the disarming command"),
+    if let Ok(n) = link.disarm_frame(monotonic_ns(), &mut out) {
+        if let Err(e) = port.write_all(&out[..n]) {
+            warn!(error = %e, "cannot send the disarming command");
         }
     }
 }
@@ -280,20 +279,19 @@ fn serve(
                                 return;
                             }
                         }
-                        let (len, why) =
-                            match link.reply(ports.latest.as_ref(), monotonic_ns(), &mut out) {
-                                Ok(r) => r,
-                                Err(e) => {
-                                    failure =
-                                        Some(Err(anyhow!("cannot encode a command frame: {e}")));
-                                    return;
-                                }
-                            };
+                        let answer =
+                            link.answer(&state, ports.latest.as_ref(), monotonic_ns(), &mut out);
+                        let (len, why) = match answer {
+                            Ok(r) => r,
+                            Err(e) => {
+                                failure = Some(Err(anyhow!("cannot encode a command frame: {e}")));
+                                return;
+                            }
+                        };
                         if let Err(e) = port.write_all(&out[..len]) {
                             failure = Some(Ok(Ended::PortLost(e)));
                             return;
                         }
-                        link.written(Some(state.received_ns), monotonic_ns());
                         if why != last_reply {
                             match why {
                                 Reply::Stale => {

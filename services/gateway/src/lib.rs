@@ -2,8 +2,10 @@
 //!
 //! - [`link`] — the functional core: decodes the board's frames, maps raw motor angles to
 //!   model angles, decides the command frame that answers each state frame (fresh command →
-//!   clamped PWM, stale or missing → zero), and keeps the link's counters and latencies. No
-//!   I/O, no clock (times are passed in), no allocation after construction.
+//!   clamped PWM, stale or missing → zero), and keeps the link's counters and latencies. Two
+//!   calls: [`Link::feed`] with the bytes read, [`Link::answer`] with each state it yields,
+//!   which returns the bytes to write. No I/O, no clock (times are passed in), no allocation
+//!   after construction (`tests/no_alloc.rs`).
 //! - [`latency`] — fixed-size latency histograms for p50/p99/p99.9/max.
 //! - [`config`] — `config/gateway.toml`.
 //! - [`report`] — the exit report ([`GatewayReport`]), written here and read by the supervisor.

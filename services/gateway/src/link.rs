@@ -1,6 +1,10 @@
 //! The gateway's functional core: board frames in, bus states and command frames out.
 //!
-//! One command frame answers each state frame, so the board's 1 kHz clock drives the link.
+//! One command frame answers each state frame, so the board's 1 kHz clock drives the link:
+//! the shell feeds the bytes it read ([`Link::feed`]) and, for each state it is handed, asks
+//! [`Link::answer`] for the bytes to write back — one call, which also counts the frame as
+//! sent (the gateway's shell and the lockstep harness, `tools/lockstep/src/harness.rs`, do
+//! exactly this and nothing more).
 //! The command comes from the latest bus command if it is fresh — PWM clamped to `min(max_pwm, I_max·R/V)` at the measured supply,
 //! NaN → 0, mapped to raw channels — and is zero PWM otherwise. The board's watchdog latch is
 //! cleared only when the command source asks for it (`Command::rearm`).
@@ -85,7 +89,7 @@ fn ms_to_ns(ms: f64) -> u64 {
 #[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Inbound {
-    /// A new state sample: publish it and answer with [`Link::reply`].
+    /// A new state sample: publish it and send what [`Link::answer`] returns.
     State(BusState),
     /// The board's hello, checked against this gateway's protocol version.
     Hello { hello: Hello, verdict: Result<(), HelloMismatch> },
@@ -251,9 +255,27 @@ impl Link {
         }
     }
 
-    /// The command frame answering the state just received, written into `out`. `latest` is
-    /// the newest bus command, if any. The shell calls [`Link::written`] once it wrote it.
-    pub fn reply(
+    /// What to send the board in answer to `state` (just received from [`Link::feed`]): the
+    /// command frame, written into `out`, its length and why it carries what it does.
+    /// `latest` is the newest bus command, if any; `now_ns` the time the frame goes out.
+    ///
+    /// The frame counts as sent from here: it uses up a command sequence number and records
+    /// the frame-in → frame-out latency (`state.received_ns` to `now_ns`). A shell whose write
+    /// then fails has lost its port, and the link restarts with it ([`Link::restart`]).
+    pub fn answer(
+        &mut self,
+        state: &BusState,
+        latest: Option<&BusCommand>,
+        now_ns: u64,
+        out: &mut [u8],
+    ) -> Result<(usize, Reply), EncodeError> {
+        let (n, why) = self.encode_reply(latest, now_ns, out)?;
+        self.sent(Some(state.received_ns), now_ns);
+        Ok((n, why))
+    }
+
+    /// The command frame for `latest` at `now_ns` (not yet counted as sent).
+    fn encode_reply(
         &mut self,
         latest: Option<&BusCommand>,
         now_ns: u64,
@@ -305,17 +327,18 @@ impl Link {
             && (self.board_us - t_us).saturating_mul(1000) <= timeout
     }
 
-    /// The last frame before the gateway lets go of the board: zero PWM, drivers off. Not a
-    /// timeout, so it is not counted as one; [`Link::written`] counts it as sent.
-    pub fn disarm_frame(&mut self, out: &mut [u8]) -> Result<usize, EncodeError> {
+    /// The last frame before the gateway lets go of the board, sent at `now_ns`: zero PWM,
+    /// drivers off. Counted as sent (as [`Link::answer`]'s frames are), not as a timeout.
+    pub fn disarm_frame(&mut self, now_ns: u64, out: &mut [u8]) -> Result<usize, EncodeError> {
         let cmd = proprio_wire::Command::from_duty(&[0.0; MOTORS], CommandFlags::NONE);
-        encode(&Frame::Command(cmd), self.next_command_seq, out)
+        let n = encode(&Frame::Command(cmd), self.next_command_seq, out)?;
+        self.sent(None, now_ns);
+        Ok(n)
     }
 
-    /// The frame from [`Link::reply`] or [`Link::disarm_frame`] was written at `now_ns`;
-    /// `state_received_ns` is the arrival of the state it answered, if it answered one, for
-    /// the frame-in → frame-out latency.
-    pub fn written(&mut self, state_received_ns: Option<u64>, now_ns: u64) {
+    /// A command frame goes out at `now_ns`; `state_received_ns` is the arrival of the state
+    /// it answers, if it answers one, for the frame-in → frame-out latency.
+    fn sent(&mut self, state_received_ns: Option<u64>, now_ns: u64) {
         let seq = self.next_command_seq;
         self.sent_ns[seq as usize % 256] = (seq, now_ns);
         self.next_command_seq = seq.wrapping_add(1).max(1);

@@ -1,6 +1,6 @@
 //! The gateway's functional core against hand-made board frames.
 
-use proprio_bus::Command as BusCommand;
+use proprio_bus::{Command as BusCommand, State as BusState};
 use proprio_config::{HardwareMap, Joint, MotorMap};
 use proprio_gateway::{Inbound, Limits, Link, Reply};
 use proprio_wire::{
@@ -53,14 +53,18 @@ fn first_stale(
         s.board_time_us = board_us(seq);
         let now = MS * u64::from(seq);
         feed(l, &frame(Frame::State(s), seq), now);
-        let (n, why) = l.reply(Some(latest), now, &mut out).unwrap();
-        l.written(Some(now), now);
+        let (n, why) = l.answer(&at(now), Some(latest), now, &mut out).unwrap();
         if why == Reply::Stale {
             assert_eq!(decode_command(&out[..n]).duty(), [0.0; 8]);
             return Some(now);
         }
     }
     None
+}
+
+/// A bus state received at host time `ns`, to answer.
+fn at(ns: u64) -> BusState {
+    BusState { received_ns: ns, ..BusState::default() }
 }
 
 fn frame(f: Frame, seq: u32) -> Vec<u8> {
@@ -150,7 +154,7 @@ fn fresh_commands_are_clamped_and_mapped_to_raw() {
     feed(&mut l, &frame(Frame::State(state(0)), 1), 10 * MS);
     let mut out = [0u8; MAX_FRAME];
     let pwm = [0.9, -0.9, 0.1, f64::NAN, 0.5, -0.2, 0.3, 1.0];
-    let (n, why) = l.reply(Some(&command(pwm, 9 * MS)), 10 * MS, &mut out).unwrap();
+    let (n, why) = l.answer(&at(10 * MS), Some(&command(pwm, 9 * MS)), 10 * MS, &mut out).unwrap();
     assert_eq!(why, Reply::Command);
     let c = decode_command(&out[..n]);
     assert_eq!(c.flags, CommandFlags::ARM);
@@ -169,19 +173,22 @@ fn stale_or_missing_commands_give_zero_pwm() {
     let mut l = handshaken();
     feed(&mut l, &frame(Frame::State(state(0)), 1), 0);
     let mut out = [0u8; MAX_FRAME];
-    let (n, why) = l.reply(None, 20 * MS, &mut out).unwrap();
+    let (n, why) = l.answer(&at(20 * MS), None, 20 * MS, &mut out).unwrap();
     assert_eq!(why, Reply::Stale);
     assert_eq!(decode_command(&out[..n]), Command::DISARMED);
     // 6 ms old with a 5 ms timeout: stale, zero PWM, but still armed.
-    let (n, why) = l.reply(Some(&command([0.3; 8], 14 * MS)), 20 * MS, &mut out).unwrap();
+    let (n, why) =
+        l.answer(&at(20 * MS), Some(&command([0.3; 8], 14 * MS)), 20 * MS, &mut out).unwrap();
     assert_eq!(why, Reply::Stale);
     let c = decode_command(&out[..n]);
     assert_eq!((c.duty(), c.flags), ([0.0; 8], CommandFlags::ARM));
     // 4 ms old: fresh.
-    let (_, why) = l.reply(Some(&command([0.3; 8], 16 * MS)), 20 * MS, &mut out).unwrap();
+    let (_, why) =
+        l.answer(&at(20 * MS), Some(&command([0.3; 8], 16 * MS)), 20 * MS, &mut out).unwrap();
     assert_eq!(why, Reply::Command);
     // From the future (another clock?): not trusted.
-    let (_, why) = l.reply(Some(&command([0.3; 8], 30 * MS)), 20 * MS, &mut out).unwrap();
+    let (_, why) =
+        l.answer(&at(20 * MS), Some(&command([0.3; 8], 30 * MS)), 20 * MS, &mut out).unwrap();
     assert_eq!(why, Reply::Stale);
     assert_eq!(l.health(true).commands_zeroed_by_timeout, 3);
 }
@@ -199,18 +206,18 @@ fn a_command_from_a_recent_state_by_the_board_clock_is_fresh_however_late_the_ho
     // stalled, and the board with it.
     let mut c = command([0.3; 8], 0);
     c.state_seq = 9;
-    let (_, why) = l.reply(Some(&c), 30 * MS, &mut out).unwrap();
+    let (_, why) = l.answer(&at(30 * MS), Some(&c), 30 * MS, &mut out).unwrap();
     assert_eq!(why, Reply::Command);
     // From state 4, 6 board ms and 30 host ms ago: stale by both clocks.
     c.state_seq = 4;
-    let (_, why) = l.reply(Some(&c), 30 * MS, &mut out).unwrap();
+    let (_, why) = l.answer(&at(30 * MS), Some(&c), 30 * MS, &mut out).unwrap();
     assert_eq!(why, Reply::Stale);
     // A state this link never saw (or one from before the port reopened) proves nothing.
     c.state_seq = 11;
-    assert_eq!(l.reply(Some(&c), 30 * MS, &mut out).unwrap().1, Reply::Stale);
+    assert_eq!(l.answer(&at(30 * MS), Some(&c), 30 * MS, &mut out).unwrap().1, Reply::Stale);
     c.state_seq = 9;
     l.restart();
-    assert_eq!(l.reply(Some(&c), 30 * MS, &mut out).unwrap().1, Reply::Stale);
+    assert_eq!(l.answer(&at(30 * MS), Some(&c), 30 * MS, &mut out).unwrap().1, Reply::Stale);
 }
 
 #[test]
@@ -219,11 +226,11 @@ fn disarm_and_rearm_reach_the_board_flags() {
     let mut out = [0u8; MAX_FRAME];
     let mut c = command([0.2; 8], 0);
     c.arm = 0;
-    let (n, why) = l.reply(Some(&c), MS, &mut out).unwrap();
+    let (n, why) = l.answer(&at(MS), Some(&c), MS, &mut out).unwrap();
     assert_eq!((why, decode_command(&out[..n])), (Reply::Disarmed, Command::DISARMED));
     c.arm = 1;
     c.rearm = 1;
-    let (n, _) = l.reply(Some(&c), MS, &mut out).unwrap();
+    let (n, _) = l.answer(&at(MS), Some(&c), MS, &mut out).unwrap();
     assert_eq!(decode_command(&out[..n]).flags, CommandFlags::ARM | CommandFlags::CLEAR_TIMEOUT);
 }
 
@@ -255,8 +262,7 @@ fn round_trip_and_frame_in_to_out_are_measured() {
     let mut out = [0u8; MAX_FRAME];
     // The gateway answers state 1 with command seq 1 at t = 1 ms + 30 µs.
     feed(&mut l, &frame(Frame::State(state(0)), 1), MS);
-    l.reply(None, MS, &mut out).unwrap();
-    l.written(Some(MS), MS + 30_000);
+    l.answer(&at(MS), None, MS + 30_000, &mut out).unwrap();
     // The board reports command 1 applied in the state that arrives at 2 ms.
     feed(&mut l, &frame(Frame::State(state(1)), 2), 2 * MS);
     let h = l.health(true);
@@ -313,9 +319,8 @@ fn a_dead_source_on_a_true_board_clock_is_stale_after_the_timeout() {
 fn the_disarm_frame_is_sent_not_a_timeout() {
     let mut l = handshaken();
     let mut out = [0u8; MAX_FRAME];
-    let n = l.disarm_frame(&mut out).unwrap();
+    let n = l.disarm_frame(MS, &mut out).unwrap();
     assert_eq!(decode_command(&out[..n]), Command::DISARMED);
-    l.written(None, MS);
     let h = l.health(true);
     assert_eq!((h.commands_sent, h.commands_zeroed_by_timeout), (1, 0));
     assert_eq!(h.frame_in_to_out_us.count, 0, "answered no state");

@@ -120,8 +120,7 @@ impl<C: Controller> Harness<C> {
             // As the gateway: answer the state with the newest command, then the controller
             // computes the next one from it.
             let reply_at = t_ns + FRAME_IN_NS;
-            if let Ok((n, _)) = self.link.reply(self.latest.as_ref(), reply_at, &mut self.out) {
-                self.link.written(Some(s.received_ns), reply_at);
+            if let Ok((n, _)) = self.link.answer(s, self.latest.as_ref(), reply_at, &mut self.out) {
                 self.deliver(n);
             }
             let c = self.controller.step(s, t_ns + FRAME_IN_NS + COMPUTE_NS);
