@@ -33,11 +33,10 @@ use proprio_bus::{
 };
 use proprio_config::RobotConfig;
 use proprio_gait::{GaitConfig, Leg};
-use proprio_gateway::latency::Histogram;
+use proprio_rt::Histogram;
 use proprio_sim::{Scenario, TaskKind};
 use std::path::PathBuf;
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::Arc;
+use std::sync::atomic::Ordering;
 use std::time::{Duration, Instant};
 use tracing::{info, info_span, warn};
 
@@ -136,11 +135,7 @@ pub fn run(args: &BehaviorArgs) -> anyhow::Result<()> {
         status: bus.publisher::<BehaviorStatus>(Topic::Behavior)?,
         command: bus.publisher::<Command>(Topic::Command)?,
     };
-    let stop = Arc::new(AtomicBool::new(false));
-    for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
-        signal_hook::flag::register(sig, Arc::clone(&stop))
-            .context("cannot install signal handler")?;
-    }
+    let stop = proprio_rt::stop_on_signals().context("cannot install signal handler")?;
     let until = args.seconds.map(|s| Instant::now() + Duration::from_secs_f64(s));
     let stopping = || stop.load(Ordering::Relaxed) || until.is_some_and(|t| Instant::now() >= t);
 

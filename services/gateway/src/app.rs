@@ -25,8 +25,7 @@ use proprio_wire::MAX_FRAME;
 use serialport::TTYPort;
 use std::io::{ErrorKind, Read, Write};
 use std::path::PathBuf;
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::Arc;
+use std::sync::atomic::Ordering;
 use std::time::{Duration, Instant};
 use tracing::{debug, error, info, info_span, warn};
 
@@ -72,11 +71,7 @@ struct Ports {
 /// Runs the gateway until a signal or `--seconds`.
 pub fn run(args: &GatewayArgs) -> anyhow::Result<()> {
     // First: a signal during start-up is a clean stop too, not death by SIGINT.
-    let stop = Arc::new(AtomicBool::new(false));
-    for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
-        signal_hook::flag::register(sig, Arc::clone(&stop))
-            .context("cannot install signal handler")?;
-    }
+    let stop = proprio_rt::stop_on_signals().context("cannot install signal handler")?;
     let robot: RobotConfig = proprio_config::load(&args.robot)?;
     let mut cfg: GatewayConfig = proprio_config::load(&args.config)?;
     if let Some(port) = &args.port {

@@ -6,7 +6,6 @@
 //!   calls: [`Link::feed`] with the bytes read, [`Link::answer`] with each state it yields,
 //!   which returns the bytes to write. No I/O, no clock (times are passed in), no allocation
 //!   after construction (`tests/no_alloc.rs`).
-//! - [`latency`] — fixed-size latency histograms for p50/p99/p99.9/max.
 //! - [`config`] — `config/gateway.toml`.
 //! - [`report`] — the exit report ([`GatewayReport`]), written here and read by the supervisor.
 //! - [`app`] — the imperative shell run by `proprio-gateway` and `proprio gateway`: the port
@@ -14,7 +13,6 @@
 
 pub mod app;
 pub mod config;
-pub mod latency;
 pub mod link;
 pub mod report;
 

@@ -24,10 +24,10 @@
 //! Times are passed in as `CLOCK_MONOTONIC` nanoseconds; nothing here reads a clock, does I/O
 //! or allocates after [`Link::new`].
 
-use crate::latency::Histogram;
 use proprio_bus::{Command as BusCommand, LinkHealth, State as BusState};
 use proprio_config::{HardwareMap, RobotConfig};
 use proprio_model::motor::{clamp_pwm, pwm_limit};
+use proprio_rt::Histogram;
 use proprio_wire::{
     encode, CommandFlags, Decoder, EncodeError, Frame, Hello, HelloMismatch, Role, MOTORS,
 };

@@ -36,10 +36,9 @@ use proprio_bus::{
 };
 use proprio_config::RobotConfig;
 use proprio_gait::GaitConfig;
-use proprio_gateway::latency::Histogram;
+use proprio_rt::Histogram;
 use std::path::PathBuf;
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::Arc;
+use std::sync::atomic::Ordering;
 use std::time::{Duration, Instant};
 use tracing::{debug, info, info_span, warn};
 
@@ -140,11 +139,7 @@ struct Ports {
 pub fn run(args: &ObserverArgs) -> anyhow::Result<()> {
     // First: a Ctrl-C while the observer builds (tens of ms) is a clean stop too, not death by
     // SIGINT.
-    let stop = Arc::new(AtomicBool::new(false));
-    for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
-        signal_hook::flag::register(sig, Arc::clone(&stop))
-            .context("cannot install signal handler")?;
-    }
+    let stop = proprio_rt::stop_on_signals().context("cannot install signal handler")?;
     let robot: RobotConfig = proprio_config::load(&args.robot)?;
     let config: ObserverConfig = proprio_config::load(&args.config)?;
     let gait: GaitConfig = proprio_config::load(&args.gait)?;
