@@ -25,8 +25,7 @@ use proprio_wire::MAX_FRAME;
 use serialport::TTYPort;
 use std::io::{ErrorKind, Read, Write};
 use std::path::PathBuf;
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::Arc;
+use std::sync::atomic::Ordering;
 use std::time::{Duration, Instant};
 use tracing::{debug, error, info, info_span, warn};
 
@@ -72,11 +71,7 @@ struct Ports {
 /// Runs the gateway until a signal or `--seconds`.
 pub fn run(args: &GatewayArgs) -> anyhow::Result<()> {
     // First: a signal during start-up is a clean stop too, not death by SIGINT.
-    let stop = Arc::new(AtomicBool::new(false));
-    for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
-        signal_hook::flag::register(sig, Arc::clone(&stop))
-            .context("cannot install signal handler")?;
-    }
+    let stop = proprio_rt::stop_on_signals().context("cannot install signal handler")?;
     let robot: RobotConfig = proprio_config::load(&args.robot)?;
     let mut cfg: GatewayConfig = proprio_config::load(&args.config)?;
     if let Some(port) = &args.port {
@@ -192,10 +187,9 @@ fn sleep_unless(total: Duration, stopping: &impl Fn() -> bool) {
 /// One last command frame: zero PWM, drivers off.
 fn disarm(port: &mut TTYPort, link: &mut Link) {
     let mut out = [0u8; MAX_FRAME];
-    if let Ok(n) = link.disarm_frame(&mut out) {
-        match port.write_all(&out[..n]) {
-            Ok(()) => link.written(None, monotonic_ns()),
-            Err(e) => warn!(error = %e, "cannot send the disarming command"),
+    if let Ok(n) = link.disarm_frame(monotonic_ns(), &mut out) {
+        if let Err(e) = port.write_all(&out[..n]) {
+            warn!(error = %e, "cannot send the disarming command");
         }
     }
 }
@@ -280,20 +274,19 @@ fn serve(
                                 return;
                             }
                         }
-                        let (len, why) =
-                            match link.reply(ports.latest.as_ref(), monotonic_ns(), &mut out) {
-                                Ok(r) => r,
-                                Err(e) => {
-                                    failure =
-                                        Some(Err(anyhow!("cannot encode a command frame: {e}")));
-                                    return;
-                                }
-                            };
+                        let answer =
+                            link.answer(&state, ports.latest.as_ref(), monotonic_ns(), &mut out);
+                        let (len, why) = match answer {
+                            Ok(r) => r,
+                            Err(e) => {
+                                failure = Some(Err(anyhow!("cannot encode a command frame: {e}")));
+                                return;
+                            }
+                        };
                         if let Err(e) = port.write_all(&out[..len]) {
                             failure = Some(Ok(Ended::PortLost(e)));
                             return;
                         }
-                        link.written(Some(state.received_ns), monotonic_ns());
                         if why != last_reply {
                             match why {
                                 Reply::Stale => {
