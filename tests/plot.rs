@@ -5,7 +5,9 @@
 mod common;
 
 use common::{proprio, TempDir};
-use proprio_bus::{BehaviorStatus, Detection, DetectionKind, Residuals, State, NUM_LEGS};
+use proprio_bus::{
+    BehaviorStatus, Detection, DetectionKind, Residuals, State, TerrainEstimate, NUM_LEGS,
+};
 use proprio_recording::{Overflow, Recorder, RecorderConfig};
 use proprio_sim::{ContactKind, Event, TruthEvent};
 use serde_json::Value;
@@ -115,6 +117,11 @@ fn record(path: &Path) -> Expected {
         rec.behavior(log_ns, &b);
         rec.residuals(log_ns, &r);
     }
+    // The staircase as felt: two steps, the second's riser 0.3 m after the first.
+    let mut terrain = TerrainEstimate { seq: 1, measurements: 4, steps: 2, ..Default::default() };
+    terrain.riser_x[..2].copy_from_slice(&[1.0, 1.3]);
+    terrain.tread_z[..2].copy_from_slice(&[0.15, 0.3]);
+    rec.terrain(N * 1_000_000 / 2, &terrain);
     let stats = rec.finish().unwrap();
     assert_eq!(stats.dropped.total(), 0);
     ex
@@ -175,7 +182,14 @@ fn plot_writes_every_figure_with_axes_covering_the_data() {
     assert_eq!(doc["complete"], true);
     assert_eq!(doc["skipped"].as_array().unwrap().len(), 0, "{doc:#}");
     let figures = doc["figures"].as_array().unwrap();
-    assert_eq!(figures.len(), 16, "{doc:#}");
+    assert_eq!(figures.len(), 17, "{doc:#}");
+    // The felt staircase: floor from 0.2 m before the first riser, two steps, the last tread
+    // drawn 0.2 m on; no summary.json beside the recording, so no true profile.
+    let f = figures.iter().find(|f| f["figure"] == "terrain").expect("a terrain figure");
+    assert_eq!(f["series"], serde_json::json!(["felt"]));
+    assert_close(pair(&f["data_x"]), (0.8, 1.5), "terrain x");
+    assert_close(pair(&f["data_y"]), (0.0, 0.3), "terrain y");
+    check_png(Path::new(f["png"].as_str().unwrap()));
     let time = (0.0, t_of(N - 1));
     for (leg, name) in ["FL", "FR", "RL", "RR"].iter().enumerate() {
         let data = [
@@ -224,7 +238,7 @@ fn plot_defaults_to_the_recordings_directory_and_prints_the_files() {
     assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
     let stdout = String::from_utf8(run.stdout).unwrap();
     let files: Vec<&str> = stdout.lines().filter_map(|l| l.split_whitespace().next()).collect();
-    assert_eq!(files.len(), 32, "{stdout}");
+    assert_eq!(files.len(), 34, "{stdout}");
     for f in files {
         let p = Path::new(f);
         assert_eq!(p.parent(), Some(dir.0.as_path()), "{f}");

@@ -166,7 +166,7 @@ fn multi_process_run_on_flat_ground_writes_its_summary() {
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert!(stdout.contains("stairs climbed 0/0") && stdout.contains("did not fall"), "{stdout}");
     // Every process has left the bus.
-    for topic in [Topic::State, Topic::Command, Topic::Residuals, Topic::Behavior] {
+    for topic in Topic::ALL {
         assert!(!service_exists(&prefix, topic), "{topic:?} of {prefix} is still there");
     }
     assert!(processes_mentioning(&prefix).is_empty(), "{:?}", processes_mentioning(&prefix));

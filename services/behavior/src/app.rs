@@ -4,15 +4,16 @@
 //! Lifecycle, all on the calling thread (iceoryx2 ports are not `Send`):
 //! 1. **start-up**: load `robot.toml`, `gait.toml` and, with `--scenario`, the scenario's
 //!    `[task]` (climb when absent); build the [`Behavior`](crate::Behavior); open the bus under
-//!    the prefix (subscribers of `state` and `residuals`, publishers of `behavior` and
-//!    `command`); install the SIGINT/SIGTERM flag; reserve the mode-change list of the report;
+//!    the prefix (subscribers of `state` and `residuals`, publishers of `behavior`,
+//!    `command` and `terrain`); install the SIGINT/SIGTERM flag; reserve the mode-change list of the report;
 //!    trace `behavior ready` and tell a supervisor [`ChildStatus::Ready`]
 //!    (`proprio_bus::status`);
 //! 2. **every state sample** (the gateway's `state` topic wakes the loop, 1 kHz): take the
 //!    newest `residuals` (the observer's, from an earlier state; the last ones seen are kept
 //!    when none is new), run [`Behavior::step`](crate::Behavior::step), publish the
 //!    [`BehaviorStatus`] **then** the [`Command`] — with `status.seq == command.seq`, so that
-//!    the observer pairs them (see the observer's `app` docs) — and time the step. States that
+//!    the observer pairs them (see the observer's `app` docs) — then, when a riser contact or
+//!    a landing changed it, the staircase as felt on `terrain`, and time the step. States that
 //!    queued up while the process was not scheduled are each computed, in order;
 //! 3. **every mode change** is traced at info level with its reason and the leg whose
 //!    detection caused it, and kept for the report;
@@ -29,7 +30,7 @@ use anyhow::Context;
 use proprio_bus::status::{self, ChildStatus};
 use proprio_bus::{
     monotonic_ns, qos, BehaviorStatus, Bus, Command, Mode, Publisher, Residuals, State, Subscriber,
-    Topic, Wake,
+    TerrainEstimate, Topic, Wake,
 };
 use proprio_config::RobotConfig;
 use proprio_gait::{GaitConfig, Leg};
@@ -115,6 +116,8 @@ struct Ports {
     residuals: Subscriber<Residuals>,
     status: Publisher<BehaviorStatus>,
     command: Publisher<Command>,
+    /// The staircase as felt, on each change.
+    terrain: Publisher<TerrainEstimate>,
 }
 
 /// Runs the behavior until a signal or `--seconds`.
@@ -135,6 +138,7 @@ pub fn run(args: &BehaviorArgs) -> anyhow::Result<()> {
         residuals: polled.subscriber_with_buffer::<Residuals>(Topic::Residuals, 1)?,
         status: bus.publisher::<BehaviorStatus>(Topic::Behavior)?,
         command: bus.publisher::<Command>(Topic::Command)?,
+        terrain: bus.publisher::<TerrainEstimate>(Topic::Terrain)?,
     };
     let stop = Arc::new(AtomicBool::new(false));
     for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
@@ -219,6 +223,9 @@ impl Loop<'_> {
         // Status first: the observer reads it after the command that carries its seq.
         self.ports.status.send(out.status)?;
         self.ports.command.send(out.command)?;
+        if let Some(t) = out.terrain {
+            self.ports.terrain.send(t)?;
+        }
         self.cycles += 1;
         if let Some(c) = out.change {
             self.changes_total += 1;

@@ -5,6 +5,7 @@ use crate::footing::Footing;
 use crate::legs::{leg_pwm, leg_to_level, LegTarget, Supply};
 use proprio_bus::{
     observer::NO_TOUCHDOWN, BehaviorStatus, Command, DetectionKind, GaitId, Mode, Residuals, State,
+    TerrainEstimate, TERRAIN_STEPS,
 };
 use proprio_config::RobotConfig;
 use proprio_gait::{ClimbConfig, GaitConfig, GaitError, Leg, RampError, SpeedRamp, Trot};
@@ -113,6 +114,9 @@ pub struct Output {
     /// Numbered like the command (`status.seq == command.seq`), for the observer's pairing.
     pub status: BehaviorStatus,
     pub change: Option<ModeChange>,
+    /// The staircase as felt, when a measurement changed it in this cycle (published on
+    /// `<prefix>/terrain`).
+    pub terrain: Option<TerrainEstimate>,
 }
 
 /// Why a behavior could not be built.
@@ -173,6 +177,9 @@ pub struct Behavior {
     /// Which legs were not in an expected flight in the last cycle: the toes on the ground,
     /// a bound's pushing pair included (what the odometry trusts, when loaded).
     grounded: [bool; 4],
+    /// The terrain's measurement count last published, and the messages so far.
+    terrain_published: u64,
+    terrain_seq: u64,
 }
 
 impl Behavior {
@@ -216,6 +223,8 @@ impl Behavior {
             terrain: Terrain::new(robot.body.hip_x),
             load: [0.0; 4],
             grounded: [true; 4],
+            terrain_published: 0,
+            terrain_seq: 0,
         })
     }
 
@@ -333,7 +342,39 @@ impl Behavior {
             status.kd = target.gains.kd;
             self.last_toe[l] = toe;
         }
-        Output { command, status, change: self.pending.take() }
+        let terrain = self.terrain_message(state.board_time_us, now_ns);
+        Output { command, status, change: self.pending.take(), terrain }
+    }
+
+    /// The terrain's bus message, if a measurement changed it since the last one.
+    fn terrain_message(&mut self, board_time_us: u64, now_ns: u64) -> Option<TerrainEstimate> {
+        let n = self.terrain.measurements();
+        if n == self.terrain_published {
+            return None;
+        }
+        self.terrain_published = n;
+        self.terrain_seq += 1;
+        let [front, rear] = self.terrain.standing_on();
+        let steps = self.terrain.known_steps().min(TERRAIN_STEPS);
+        let mut m = TerrainEstimate {
+            seq: self.terrain_seq,
+            time_ns: now_ns,
+            board_time_us,
+            measurements: n,
+            body_x: self.terrain.body_x(),
+            standing_on: [front, rear].map(|k| u32::try_from(k).unwrap_or(u32::MAX)),
+            steps: steps as u32,
+            ..TerrainEstimate::default()
+        };
+        for i in 0..steps {
+            let Some(s) = self.terrain.raw_step(i + 1) else { break };
+            let nan = |v: Option<f64>| v.unwrap_or(f64::NAN);
+            m.riser_x[i] = nan(s.riser_x.value());
+            m.riser_x_sd[i] = nan(s.riser_x.sd());
+            m.tread_z[i] = nan(s.tread_z.value());
+            m.tread_z_sd[i] = nan(s.tread_z.sd());
+        }
+        Some(m)
     }
 
     /// The mode transitions at behavior time `t`, given the measured `toes` (level hip frame).

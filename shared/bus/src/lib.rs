@@ -29,6 +29,7 @@ pub mod observer;
 pub mod payload;
 pub mod pubsub;
 pub mod status;
+pub mod terrain;
 
 pub use bus::{
     cleanup_dead_nodes, dead_node_pids, nodes_under, qos, Bus, CleanupReport, LiveNode, Wake,
@@ -43,6 +44,7 @@ pub use payload::{
 };
 pub use pubsub::{Payload, Publisher, Subscriber};
 pub use status::ChildStatus;
+pub use terrain::{TerrainEstimate, TERRAIN_STEPS};
 
 /// The iceoryx2 version the bus is built on, for what it does not wrap (e.g. `WaitSet`), so that
 /// other crates need no dependency of their own that could drift.

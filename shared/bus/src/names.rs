@@ -21,12 +21,20 @@ pub enum Topic {
     Residuals,
     /// Behavior status (mode, phases, expected flight windows), behavior → observer, recorder.
     Behavior,
+    /// [`crate::TerrainEstimate`], the staircase as felt, behavior → recorder, monitors.
+    Terrain,
 }
 
 impl Topic {
     /// Every topic, in declaration order.
-    pub const ALL: [Topic; 5] =
-        [Topic::State, Topic::Command, Topic::Link, Topic::Residuals, Topic::Behavior];
+    pub const ALL: [Topic; 6] = [
+        Topic::State,
+        Topic::Command,
+        Topic::Link,
+        Topic::Residuals,
+        Topic::Behavior,
+        Topic::Terrain,
+    ];
 
     /// The last path segment of the topic's service name.
     pub const fn name(self) -> &'static str {
@@ -36,6 +44,7 @@ impl Topic {
             Topic::Link => "link",
             Topic::Residuals => "residuals",
             Topic::Behavior => "behavior",
+            Topic::Terrain => "terrain",
         }
     }
 }
@@ -135,7 +144,7 @@ mod tests {
     #[test]
     fn topic_names() {
         let names: Vec<_> = Topic::ALL.iter().map(|t| t.name()).collect();
-        assert_eq!(names, ["state", "command", "link", "residuals", "behavior"]);
+        assert_eq!(names, ["state", "command", "link", "residuals", "behavior", "terrain"]);
         // `ServiceNames::get` indexes by discriminant.
         for (i, t) in Topic::ALL.iter().enumerate() {
             assert_eq!(*t as usize, i);

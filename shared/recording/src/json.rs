@@ -11,8 +11,8 @@
 //! wrapped with a flat summary (`kind`, `leg`, `feature`) for viewers and readers.
 
 use proprio_bus::{
-    BehaviorStatus, Command, Detection, LatencyStats, LinkHealth, Residuals, State, NUM_LEGS,
-    NUM_MOTORS,
+    BehaviorStatus, Command, Detection, LatencyStats, LinkHealth, Residuals, State,
+    TerrainEstimate, NUM_LEGS, NUM_MOTORS, TERRAIN_STEPS,
 };
 use proprio_sim::{Event, TruthEvent};
 use serde::{Deserialize, Serialize};
@@ -184,6 +184,27 @@ pub(crate) struct LinkDef {
     /// `LatencyStats` carries its own serde (null for non-finite, unknown keys refused).
     round_trip_us: LatencyStats,
     frame_in_to_out_us: LatencyStats,
+}
+
+#[derive(Serialize, Deserialize)]
+#[serde(remote = "TerrainEstimate", deny_unknown_fields)]
+pub(crate) struct TerrainDef {
+    seq: u64,
+    time_ns: u64,
+    board_time_us: u64,
+    measurements: u64,
+    #[serde(with = "num")]
+    body_x: f64,
+    standing_on: [u32; 2],
+    steps: u32,
+    #[serde(with = "nums")]
+    riser_x: [f64; TERRAIN_STEPS],
+    #[serde(with = "nums")]
+    riser_x_sd: [f64; TERRAIN_STEPS],
+    #[serde(with = "nums")]
+    tread_z: [f64; TERRAIN_STEPS],
+    #[serde(with = "nums")]
+    tread_z_sd: [f64; TERRAIN_STEPS],
 }
 
 /// The flat summary of a truth event written beside it for viewers: what happened
@@ -402,6 +423,20 @@ const LINK: &[(&str, F, &str)] = &[
     ("frame_in_to_out_us", F::Obj(LATENCY), "state in → command out"),
 ];
 
+const TERRAIN: &[(&str, F, &str)] = &[
+    ("seq", F::Uint, "numbered by the behavior"),
+    ("time_ns", F::Uint, "host CLOCK_MONOTONIC when published, ns"),
+    ("board_time_us", F::Uint, "board time of the state of the last measurement, µs"),
+    ("measurements", F::Uint, "riser contacts and landings so far"),
+    ("body_x", F::Num, "leg odometry: body centre ahead of its start, m"),
+    ("standing_on", F::Uints(2), "step of the front and the rear pair, 0 = floor"),
+    ("steps", F::Uint, "steps known"),
+    ("riser_x", F::Nums(TERRAIN_STEPS), "riser face per step, m ahead of the start"),
+    ("riser_x_sd", F::Nums(TERRAIN_STEPS), "its standard error, m"),
+    ("tread_z", F::Nums(TERRAIN_STEPS), "tread height per step, m above the floor"),
+    ("tread_z_sd", F::Nums(TERRAIN_STEPS), "its standard error, m"),
+];
+
 const TRUTH: &[(&str, F, &str)] = &[
     ("time_s", F::Num, "simulated time, s"),
     ("kind", F::Str, "ToeFirstContact, BodyContact, StairsClimbed or Fell"),
@@ -418,6 +453,7 @@ const COUNTS: &[(&str, F, &str)] = &[
     ("link", F::Uint, ""),
     ("detection", F::Uint, ""),
     ("truth", F::Uint, ""),
+    ("terrain", F::Uint, ""),
 ];
 
 const RECORDER: &[(&str, F, &str)] = &[
@@ -436,6 +472,7 @@ pub(crate) fn schema(topic: &str) -> Option<Value> {
         "/link" => ("proprio.LinkHealth", LINK),
         "/detection" => ("proprio.Detection", DETECTION),
         "/truth" => ("proprio.TruthEvent", TRUTH),
+        "/terrain" => ("proprio.TerrainEstimate", TERRAIN),
         "/recorder" => ("proprio.RecorderStatus", RECORDER),
         _ => return None,
     };
@@ -488,6 +525,8 @@ mod tests {
         mismatches(&schema("/link").unwrap(), &doc(&buf), "link", &mut bad);
         write_with!(DetectionDef, &mut buf, &Detection::default()).unwrap();
         mismatches(&schema("/detection").unwrap(), &doc(&buf), "detection", &mut bad);
+        write_with!(TerrainDef, &mut buf, &TerrainEstimate::default()).unwrap();
+        mismatches(&schema("/terrain").unwrap(), &doc(&buf), "terrain", &mut bad);
         buf.clear();
         let e = TruthEvent {
             time_s: 1.5,

@@ -1,7 +1,8 @@
 //! Recording runs to MCAP (`recording.mcap`), and reading them back.
 //!
 //! What it is for: `proprio sim` and `proprio run` record every topic of a run — state,
-//! command, residuals, behavior status, link health, detections — and the simulator's truth
+//! command, residuals, behavior status, link health, detections, the staircase as felt — and
+//! the simulator's truth
 //! events into one MCAP file that a generic viewer (Foxglove) can open, and that the tools
 //! (`proprio plot`, `proprio sysid`) read back through [`Recording`].
 //!
@@ -22,13 +23,14 @@
 //! Each push names its message's log time in ns; the recorder writes it as the MCAP
 //! `log_time` and does not interpret it. The convention the runtime follows is **board time**
 //! (the board's — or the simulated board's — clock, which in simulation is the simulated
-//! time): a state's own `board_time_us · 1000`; for a command, residuals, behavior status or
-//! link health, the board time of the latest state sample it was computed from; for a
+//! time): a state's own `board_time_us · 1000`; for a command, residuals, behavior status,
+//! link health or terrain estimate, the board time of the latest state sample it was computed
+//! from; for a
 //! detection `t_s · 10⁹`; for a truth event its `time_s · 10⁹` (the same simulated clock);
 //! [`board_time_ns`] and [`seconds_to_ns`] compute them.
 //! The MCAP `publish_time` is the host `CLOCK_MONOTONIC` the payload carries where it has one
 //! (`State::received_ns`, `Command::computed_ns`, `Residuals::time_ns`,
-//! `BehaviorStatus::time_ns`), else the log time.
+//! `BehaviorStatus::time_ns`, `TerrainEstimate::time_ns`), else the log time.
 //!
 //! # Threads and lifecycle
 //! The recorder keeps file I/O and serialisation off the real-time path: the loop pushes
@@ -74,11 +76,12 @@ pub enum Channel {
     Link,
     Detection,
     Truth,
+    Terrain,
 }
 
 impl Channel {
     /// Every channel, in file order.
-    pub const ALL: [Channel; 7] = [
+    pub const ALL: [Channel; 8] = [
         Channel::State,
         Channel::Command,
         Channel::Residuals,
@@ -86,6 +89,7 @@ impl Channel {
         Channel::Link,
         Channel::Detection,
         Channel::Truth,
+        Channel::Terrain,
     ];
 
     /// The MCAP topic, e.g. `/state`.
@@ -98,6 +102,7 @@ impl Channel {
             Channel::Link => "/link",
             Channel::Detection => "/detection",
             Channel::Truth => "/truth",
+            Channel::Terrain => "/terrain",
         }
     }
 
@@ -111,6 +116,7 @@ impl Channel {
             Channel::Link => "link",
             Channel::Detection => "detection",
             Channel::Truth => "truth",
+            Channel::Terrain => "terrain",
         }
     }
 

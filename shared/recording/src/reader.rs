@@ -2,11 +2,14 @@
 
 use crate::json::{
     self, read_with, BehaviorDef, CommandDef, DetectionDef, LinkDef, ResidualsDef, StateDef,
+    TerrainDef,
 };
 use crate::{Channel, RecordingError, TopicCounts, RECORDER_METADATA};
 use mcap::records::Record as McapRecord;
 use mcap::sans_io::{LinearReadEvent, LinearReader, LinearReaderOptions};
-use proprio_bus::{BehaviorStatus, Command, Detection, LinkHealth, Residuals, State};
+use proprio_bus::{
+    BehaviorStatus, Command, Detection, LinkHealth, Residuals, State, TerrainEstimate,
+};
 use proprio_sim::TruthEvent;
 use std::collections::{BTreeMap, HashMap};
 use std::path::{Path, PathBuf};
@@ -69,6 +72,8 @@ pub struct Recording {
     pub detections: Vec<(u64, Detection)>,
     /// The simulator's truth events (their log time is the event's).
     pub truth: Vec<(u64, TruthEvent)>,
+    /// The staircase as the behavior felt it, at each change.
+    pub terrain: Vec<(u64, TerrainEstimate)>,
     /// What the recorder said it wrote, per channel.
     written: TopicCounts,
     /// What the recorder said it dropped, per channel.
@@ -94,7 +99,7 @@ impl Recording {
         let mut rec = Recording { path: path.clone(), ..Recording::default() };
         let mut topics: HashMap<u16, String> = HashMap::new();
         let mut metadata: Option<BTreeMap<String, String>> = None;
-        let mut index = [0u64; 7];
+        let mut index = [0u64; Channel::ALL.len()];
         while let Some(record) = records.next_record() {
             match record.map_err(mcap_err)? {
                 McapRecord::Channel(c) => {
@@ -163,6 +168,7 @@ impl Recording {
         rec.link.sort_by_key(|m| m.0);
         rec.detections.sort_by_key(|m| m.0);
         rec.truth.sort_by_key(|m| m.0);
+        rec.terrain.sort_by_key(|m| m.0);
         Ok(rec)
     }
 
@@ -175,6 +181,7 @@ impl Recording {
             Channel::Link => self.link.push((t, read_with!(LinkDef, data)?)),
             Channel::Detection => self.detections.push((t, read_with!(DetectionDef, data)?)),
             Channel::Truth => self.truth.push((t, json::read_truth(data)?)),
+            Channel::Terrain => self.terrain.push((t, read_with!(TerrainDef, data)?)),
         }
         Ok(())
     }

@@ -4,12 +4,15 @@
 
 use crate::json::{
     self, write_with, BehaviorDef, CommandDef, DetectionDef, LinkDef, ResidualsDef, StateDef,
+    TerrainDef,
 };
 use crate::{Channel, RecordingError, RECORDER_METADATA, RECORDER_TOPIC};
 use crossbeam_queue::ArrayQueue;
 use mcap::records::{MessageHeader, Metadata};
 use mcap::{Compression, WriteOptions, Writer};
-use proprio_bus::{BehaviorStatus, Command, Detection, LinkHealth, Residuals, State};
+use proprio_bus::{
+    BehaviorStatus, Command, Detection, LinkHealth, Residuals, State, TerrainEstimate,
+};
 use proprio_sim::TruthEvent;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -88,6 +91,7 @@ pub enum Record {
     Link(u64, LinkHealth),
     Detection(u64, Detection),
     Truth(u64, TruthEvent),
+    Terrain(u64, TerrainEstimate),
 }
 
 impl Record {
@@ -100,6 +104,7 @@ impl Record {
             Record::Link(..) => Channel::Link,
             Record::Detection(..) => Channel::Detection,
             Record::Truth(..) => Channel::Truth,
+            Record::Terrain(..) => Channel::Terrain,
         }
     }
 
@@ -111,7 +116,8 @@ impl Record {
             | Record::Behavior(t, _)
             | Record::Link(t, _)
             | Record::Detection(t, _)
-            | Record::Truth(t, _) => t,
+            | Record::Truth(t, _)
+            | Record::Terrain(t, _) => t,
         }
     }
 
@@ -122,6 +128,7 @@ impl Record {
             Record::Command(_, c) => c.computed_ns,
             Record::Residuals(_, r) => r.time_ns,
             Record::Behavior(_, b) => b.time_ns,
+            Record::Terrain(_, t) => t.time_ns,
             Record::Link(t, _) | Record::Detection(t, _) | Record::Truth(t, _) => *t,
         }
     }
@@ -138,6 +145,9 @@ pub struct TopicCounts {
     pub link: u64,
     pub detection: u64,
     pub truth: u64,
+    /// Absent from recordings made before the topic existed.
+    #[serde(default)]
+    pub terrain: u64,
 }
 
 impl TopicCounts {
@@ -150,6 +160,7 @@ impl TopicCounts {
             Channel::Link => self.link,
             Channel::Detection => self.detection,
             Channel::Truth => self.truth,
+            Channel::Terrain => self.terrain,
         }
     }
 
@@ -162,6 +173,7 @@ impl TopicCounts {
             Channel::Link => &mut self.link,
             Channel::Detection => &mut self.detection,
             Channel::Truth => &mut self.truth,
+            Channel::Terrain => &mut self.terrain,
         }
     }
 
@@ -170,7 +182,7 @@ impl TopicCounts {
         Channel::ALL.iter().map(|c| self.get(*c)).sum()
     }
 
-    fn from_atomics(a: &[AtomicU64; 7]) -> Self {
+    fn from_atomics(a: &[AtomicU64; Channel::ALL.len()]) -> Self {
         let mut out = Self::default();
         for c in Channel::ALL {
             *out.get_mut(c) = a[c.index()].load(Ordering::Relaxed);
@@ -190,7 +202,7 @@ pub struct RecorderStats {
 struct Shared {
     queue: ArrayQueue<Record>,
     overflow: Overflow,
-    dropped: [AtomicU64; 7],
+    dropped: [AtomicU64; Channel::ALL.len()],
     /// Set by `finish`: drain what is left, then stop.
     finishing: AtomicBool,
     /// Set by the writer when it takes no more records (finished or failed): pushes drop.
@@ -273,6 +285,10 @@ impl RecorderHandle {
 
     pub fn truth(&self, log_ns: u64, e: &TruthEvent) -> bool {
         self.push(Record::Truth(log_ns, *e))
+    }
+
+    pub fn terrain(&self, log_ns: u64, t: &TerrainEstimate) -> bool {
+        self.push(Record::Terrain(log_ns, *t))
     }
 
     /// Messages dropped so far, per channel.
@@ -380,6 +396,10 @@ impl Recorder {
         self.handle.truth(log_ns, e)
     }
 
+    pub fn terrain(&self, log_ns: u64, t: &TerrainEstimate) -> bool {
+        self.handle.terrain(log_ns, t)
+    }
+
     /// Messages dropped so far, per channel.
     pub fn dropped(&self) -> TopicCounts {
         self.handle.dropped()
@@ -428,9 +448,9 @@ fn check(path: &Path, config: &RecorderConfig) -> Result<(), RecordingError> {
 struct Sink<W: Write + Seek> {
     out: Writer<W>,
     path: PathBuf,
-    channel_ids: [u16; 7],
+    channel_ids: [u16; Channel::ALL.len()],
     recorder_id: u16,
-    sequence: [u32; 7],
+    sequence: [u32; Channel::ALL.len()],
     status_sequence: u32,
     written: TopicCounts,
     last_log_ns: u64,
@@ -455,7 +475,7 @@ impl<W: Write + Seek> Sink<W> {
                 let schema_id = out.add_schema(&name, "jsonschema", &data).map_err(werr)?;
                 out.add_channel(schema_id, topic, "json", &BTreeMap::new()).map_err(werr)
             };
-        let mut channel_ids = [0u16; 7];
+        let mut channel_ids = [0u16; Channel::ALL.len()];
         for c in Channel::ALL {
             channel_ids[c.index()] = add(c.topic())?;
         }
@@ -465,7 +485,7 @@ impl<W: Write + Seek> Sink<W> {
             path: path.to_path_buf(),
             channel_ids,
             recorder_id,
-            sequence: [0; 7],
+            sequence: [0; Channel::ALL.len()],
             status_sequence: 0,
             written: TopicCounts::default(),
             last_log_ns: 0,
@@ -483,6 +503,7 @@ impl<W: Write + Seek> Sink<W> {
             Record::Behavior(_, v) => write_with!(BehaviorDef, buf, v),
             Record::Link(_, v) => write_with!(LinkDef, buf, v),
             Record::Detection(_, v) => write_with!(DetectionDef, buf, v),
+            Record::Terrain(_, v) => write_with!(TerrainDef, buf, v),
             Record::Truth(_, v) => {
                 buf.clear();
                 json::write_truth(buf, v)

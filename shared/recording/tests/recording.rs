@@ -3,6 +3,7 @@
 mod common;
 
 use common::*;
+use proprio_bus::TerrainEstimate;
 use proprio_recording::{
     Channel, Overflow, Record, Recorder, RecorderConfig, Recording, RecordingError, TopicCounts,
 };
@@ -21,6 +22,7 @@ fn push_all(rec: &Recorder, n: u64) {
             assert!(rec.link(t, &link(i)));
             assert!(rec.detection(t, &detection(i)));
             assert!(rec.truth(t, &truth(i)));
+            assert!(rec.terrain(t, &terrain(i)));
         }
     }
 }
@@ -35,6 +37,7 @@ fn counts(n: u64) -> TopicCounts {
         link: every10,
         detection: every10,
         truth: every10,
+        terrain: every10,
     }
 }
 
@@ -63,6 +66,12 @@ fn round_trip_every_topic() {
     assert_eq!(r.link, tenth().map(|i| (t(i), link(i))).collect::<Vec<_>>());
     assert_eq!(r.detections, tenth().map(|i| (t(i), detection(i))).collect::<Vec<_>>());
     assert_eq!(r.truth, tenth().map(|i| (t(i), truth(i))).collect::<Vec<_>>());
+    // NaN ≠ NaN: compare the unknown steps by their bits.
+    let bits = |e: &TerrainEstimate| {
+        (e.seq, e.steps, e.riser_x.map(f64::to_bits), e.tread_z.map(f64::to_bits))
+    };
+    let want: Vec<_> = tenth().map(|i| (t(i), bits(&terrain(i)))).collect();
+    assert_eq!(r.terrain.iter().map(|(t, e)| (*t, bits(e))).collect::<Vec<_>>(), want);
     // The truth events come back typed.
     let toe = |e: &Event| matches!(e, Event::ToeFirstContact { .. });
     let kinds: Vec<bool> = r.truth.iter().take(4).map(|(_, e)| toe(&e.event)).collect();

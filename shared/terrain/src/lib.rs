@@ -141,6 +141,8 @@ pub struct Terrain {
     on: [usize; 2],
     /// `steps[k - 1]` is step k.
     steps: [Step; MAX_STEPS],
+    /// Riser contacts and landings taken into the steps so far.
+    measurements: u64,
 }
 
 /// 0 for the front pair (legs 0 and 1), 1 for the rear.
@@ -159,6 +161,7 @@ impl Terrain {
             last_trusted: [false; 4],
             on: [0; 2],
             steps: [Step::default(); MAX_STEPS],
+            measurements: 0,
         }
     }
 
@@ -209,6 +212,7 @@ impl Terrain {
         if k <= MAX_STEPS {
             let x = self.toe_x(leg, toe, pitch) + TOE_RADIUS_M;
             self.steps[k - 1].riser_x.add(x);
+            self.measurements += 1;
         }
     }
 
@@ -235,6 +239,7 @@ impl Terrain {
             return self.on[p];
         }
         self.steps[k - 1].tread_z.add(z);
+        self.measurements += 1;
         self.on[p] = k;
         k
     }
@@ -242,6 +247,21 @@ impl Terrain {
     /// The step each pair stands on: front, rear (0 is the floor).
     pub fn standing_on(&self) -> [usize; 2] {
         self.on
+    }
+
+    /// Riser contacts and landings taken in so far: it changes exactly when an estimate does.
+    pub fn measurements(&self) -> u64 {
+        self.measurements
+    }
+
+    /// Step `k` (1-based) as measured, if `k` is within [`MAX_STEPS`].
+    pub fn raw_step(&self, k: usize) -> Option<&Step> {
+        self.steps.get(k.checked_sub(1)?)
+    }
+
+    /// The highest step anything was measured of (0 when none).
+    pub fn known_steps(&self) -> usize {
+        self.steps.iter().rposition(|s| s.riser_x.n > 0 || s.tread_z.n > 0).map_or(0, |i| i + 1)
     }
 
     /// The body centre's world x from odometry, m.
@@ -342,11 +362,16 @@ mod tests {
         assert_eq!(t.landed(true, &toes, &[0.0; 4], pitch), 1);
         assert_eq!(t.landed(false, &toes, &[20.0; 4], pitch), 0);
         assert_eq!(t.standing_on(), [1, 0]);
+        // A riser and a tread taken; the landings that climbed nothing are no measurement.
+        assert_eq!((t.measurements(), t.known_steps()), (2, 1));
         // The next riser 0.26 further gives the first step's run.
         t.x += 0.26;
         t.riser_contact(1, Vec2::new(0.05, -0.15), 0.0);
         let e = t.estimate(1).unwrap();
         assert!((e.run.unwrap() - 0.26).abs() < 1e-9, "{e:?}");
         assert_eq!(t.estimates().len(), 2);
+        assert_eq!((t.measurements(), t.known_steps()), (3, 2));
+        assert_eq!(t.raw_step(2).map(|s| s.riser_x.n), Some(1));
+        assert_eq!(t.raw_step(0), None);
     }
 }

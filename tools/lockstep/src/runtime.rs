@@ -5,7 +5,7 @@
 
 use crate::controller::Controller;
 use proprio_behavior::{Behavior, BehaviorError, ModeChange, Task};
-use proprio_bus::{BehaviorStatus, Command, Detection, Residuals, State};
+use proprio_bus::{BehaviorStatus, Command, Detection, Residuals, State, TerrainEstimate};
 use proprio_config::RobotConfig;
 use proprio_gait::GaitConfig;
 use proprio_observer::{Observer, ObserverConfig, ObserverError};
@@ -32,6 +32,7 @@ pub struct Runtime {
     detections: Vec<Detection>,
     changes: Vec<ModeChange>,
     published: u64,
+    terrain: TerrainEstimate,
 }
 
 impl Runtime {
@@ -49,6 +50,7 @@ impl Runtime {
             detections: Vec::with_capacity(EVENTS_RESERVED),
             changes: Vec::with_capacity(EVENTS_RESERVED),
             published: 0,
+            terrain: TerrainEstimate::default(),
         })
     }
 
@@ -75,6 +77,12 @@ impl Runtime {
         &self.detections
     }
 
+    /// The newest terrain message the behavior published (`seq` 0: none yet); its `seq`
+    /// grows by one with each.
+    pub fn terrain(&self) -> &TerrainEstimate {
+        &self.terrain
+    }
+
     /// Every mode change so far, in order.
     pub fn changes(&self) -> &[ModeChange] {
         &self.changes
@@ -86,6 +94,9 @@ impl Controller for Runtime {
         let out = self.behavior.step(state, &self.residuals, now_ns);
         if let Some(c) = out.change {
             self.changes.push(c);
+        }
+        if let Some(t) = out.terrain {
+            self.terrain = t;
         }
         let r = self.observer.step(state, &out.command.pwm, &out.status);
         if r.detections_total > self.published {

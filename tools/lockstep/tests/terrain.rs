@@ -57,5 +57,13 @@ fn rise_and_run_of_the_first_two_steps_are_felt_within_centimetres() {
             assert!(e.riser_x_sd.unwrap() < proprio_terrain::PRIOR_SD_M, "{e:?}");
             assert!(e.tread_z_sd.unwrap() < proprio_terrain::PRIOR_SD_M, "{e:?}");
         }
+        // The last `terrain` message says what the estimator holds.
+        let m = h.controller().terrain();
+        assert_eq!(m.measurements, terrain.measurements(), "{rise} × {run}");
+        assert_eq!((m.steps, m.standing_on), (10, [10, 10]), "{rise} × {run}");
+        for k in 1..=10 {
+            let e = terrain.estimate(k).unwrap();
+            assert_eq!(m.step(k), Some((e.riser_x, e.tread_z)), "{rise} × {run}, step {k}");
+        }
     }
 }

@@ -25,6 +25,7 @@ mod hold;
 mod loopback;
 mod model_eval;
 mod plot_cmd;
+mod plot_terrain;
 mod realtime;
 mod sim;
 mod summary;

@@ -8,6 +8,9 @@
 //!   (`BehaviorStatus::target_theta`) in force at each state sample against the state's `theta`;
 //! - `toe_force_<leg>`: the momentum observer's toe force `(Fx, Fz)`, N.
 //!
+//! And, when the recording has the behavior's `/terrain` messages, `terrain`: the staircase as
+//! felt against the true one ([`crate::plot_terrain`]), height over x in m.
+//!
 //! Every figure shades the leg's expected flight windows (`BehaviorStatus::in_expected_flight`)
 //! and marks the leg's detections (stair, obstacle, touchdown: from `/detection` and from the
 //! residuals' latest detection) and the simulator's truth for the toe (its first contacts), so a
@@ -44,33 +47,34 @@ const LEG_NAMES: [&str; NUM_LEGS] = ["FL", "FR", "RL", "RR"];
 const FLIGHT: Color = Color::rgb(198, 214, 240);
 
 /// One line of a figure, owned.
-struct Line {
-    name: String,
-    x: Vec<f64>,
-    y: Vec<f64>,
-    color: Color,
-    dashed: bool,
+pub(crate) struct Line {
+    pub name: String,
+    pub x: Vec<f64>,
+    pub y: Vec<f64>,
+    pub color: Color,
+    pub dashed: bool,
 }
 
 impl Line {
-    fn has_data(&self) -> bool {
+    pub(crate) fn has_data(&self) -> bool {
         self.x.iter().zip(&self.y).any(|(x, y)| x.is_finite() && y.is_finite())
     }
 }
 
 /// One figure, owning its data; [`Figure::time_series`] lends it to the plot crate.
-struct Figure {
-    stem: String,
-    title: String,
-    y_label: String,
-    lines: Vec<Line>,
-    spans: Vec<Span>,
-    markers: Vec<Marker>,
+pub(crate) struct Figure {
+    pub stem: String,
+    pub title: String,
+    pub x_label: String,
+    pub y_label: String,
+    pub lines: Vec<Line>,
+    pub spans: Vec<Span>,
+    pub markers: Vec<Marker>,
 }
 
 impl Figure {
     fn time_series(&self) -> TimeSeries<'_> {
-        let mut ts = TimeSeries::new(&self.title, "board time (s)", &self.y_label);
+        let mut ts = TimeSeries::new(&self.title, &self.x_label, &self.y_label);
         for l in &self.lines {
             let mut s = Series::new(&l.name, &l.x, &l.y).color(l.color);
             if l.dashed {
@@ -204,6 +208,7 @@ fn figures(rec: &Recording) -> Vec<Figure> {
         let figure = |stem: &str, title: String, y_label: &str, lines: Vec<Line>| Figure {
             stem: format!("{stem}_{name}"),
             title,
+            x_label: "board time (s)".into(),
             y_label: y_label.to_string(),
             lines: lines.into_iter().filter(Line::has_data).collect(),
             spans: spans.clone(),
@@ -300,7 +305,8 @@ pub fn run(args: &PlotArgs) -> anyhow::Result<()> {
             per.join(", ")
         );
     }
-    let figures = figures(&rec);
+    let mut figures = figures(&rec);
+    figures.extend(crate::plot_terrain::figure(&rec, &args.recording));
     let mut written = Vec::new();
     let mut skipped = Vec::new();
     for f in &figures {

@@ -2,7 +2,9 @@
 //! stalls until released.
 #![allow(dead_code)]
 
-use proprio_bus::{BehaviorStatus, Command, Detection, LatencyStats, LinkHealth, Residuals, State};
+use proprio_bus::{
+    BehaviorStatus, Command, Detection, LatencyStats, LinkHealth, Residuals, State, TerrainEstimate,
+};
 use proprio_sim::{ContactKind, Event, FallReason, TruthEvent};
 use std::io::{Cursor, Seek, SeekFrom, Write};
 use std::sync::{Arc, Condvar, Mutex};
@@ -109,6 +111,26 @@ pub fn link(i: u64) -> LinkHealth {
         round_trip_us: lat(1),
         frame_in_to_out_us: lat(5),
     }
+}
+
+/// A terrain estimate with some steps unknown (NaN must come back NaN) and some known.
+pub fn terrain(i: u64) -> TerrainEstimate {
+    let mut t = TerrainEstimate {
+        seq: i,
+        time_ns: 7_000_000_000 + i,
+        board_time_us: i * 1000,
+        measurements: i + 1,
+        body_x: v(i, 9),
+        standing_on: [(i % 3) as u32, (i % 2) as u32],
+        steps: (i % 5) as u32,
+        ..TerrainEstimate::default()
+    };
+    for k in 0..(i % 5) as usize {
+        t.riser_x[k] = v(i, 10 + k as u64);
+        t.tread_z[k] = 0.15 * (k + 1) as f64;
+        t.tread_z_sd[k] = 0.02;
+    }
+    t
 }
 
 pub fn truth(i: u64) -> TruthEvent {

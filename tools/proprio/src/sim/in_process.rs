@@ -82,6 +82,7 @@ pub(super) fn run_in_process(
     let (mut seen_detections, mut seen_changes) = (0, 0);
     let mut ended_by = EndedBy::Duration;
     let mut last_board_ns = 0;
+    let mut terrain_seq = 0;
     for _ in 0..ticks {
         if stop.load(Ordering::Relaxed) {
             ended_by = EndedBy::Interrupted;
@@ -102,6 +103,10 @@ pub(super) fn run_in_process(
             rec.command(last_board_ns, c);
             rec.behavior(last_board_ns, rt.status());
             rec.residuals(last_board_ns, rt.residuals());
+            if rt.terrain().seq > terrain_seq {
+                terrain_seq = rt.terrain().seq;
+                rec.terrain(rt.terrain().board_time_us * 1000, rt.terrain());
+            }
         }
         if h.now_ns() % 100_000_000 == 0 {
             rec.link(h.now_ns(), &h.link().health(true));

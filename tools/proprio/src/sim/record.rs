@@ -5,7 +5,8 @@
 
 use anyhow::Context;
 use proprio_bus::{
-    qos, BehaviorStatus, Bus, Command, LinkHealth, Mode, Residuals, State, Topic, Wake,
+    qos, BehaviorStatus, Bus, Command, LinkHealth, Mode, Residuals, State, TerrainEstimate, Topic,
+    Wake,
 };
 use proprio_recording::{Overflow, Recorder, RecorderConfig, RecorderStats};
 use proprio_sim::TruthEvent;
@@ -39,6 +40,7 @@ pub(super) fn record(
     let residuals = bus.subscriber_with_buffer::<Residuals>(Topic::Residuals, buffer)?;
     let statuses = bus.subscriber_with_buffer::<BehaviorStatus>(Topic::Behavior, buffer)?;
     let links = bus.subscriber_with_buffer::<LinkHealth>(Topic::Link, buffer)?;
+    let terrain = bus.subscriber_with_buffer::<TerrainEstimate>(Topic::Terrain, buffer)?;
     let mut board_ns = 0u64;
     let mut detections = 0u64;
     while !flags.quit.load(Ordering::Relaxed) {
@@ -64,6 +66,9 @@ pub(super) fn record(
         })?;
         links.drain(|l| {
             rec.link(board_ns, &l);
+        })?;
+        terrain.drain(|t| {
+            rec.terrain(t.board_time_us * 1000, &t);
         })?;
         // The subscribers queue 16 samples: 16 ms at 1 kHz.
         std::thread::sleep(Duration::from_millis(2));
