@@ -8,7 +8,7 @@
 
 use crate::controller::Controller;
 use proprio_behavior::{Behavior, BehaviorError, ModeChange, Task};
-use proprio_bus::{BehaviorStatus, Command, Detection, Residuals, State};
+use proprio_bus::{BehaviorStatus, Command, Detection, Residuals, State, TerrainEstimate};
 use proprio_config::RobotConfig;
 use proprio_gait::GaitConfig;
 use proprio_observer::{Observer, ObserverConfig, ObserverError, Pairing};
@@ -36,6 +36,7 @@ pub struct Runtime {
     detections: Vec<Detection>,
     changes: Vec<ModeChange>,
     published: u64,
+    terrain: TerrainEstimate,
 }
 
 impl Runtime {
@@ -54,6 +55,7 @@ impl Runtime {
             detections: Vec::with_capacity(EVENTS_RESERVED),
             changes: Vec::with_capacity(EVENTS_RESERVED),
             published: 0,
+            terrain: TerrainEstimate::default(),
         })
     }
 
@@ -80,6 +82,12 @@ impl Runtime {
         &self.detections
     }
 
+    /// The newest terrain message the behavior published (`seq` 0: none yet); its `seq`
+    /// grows by one with each.
+    pub fn terrain(&self) -> &TerrainEstimate {
+        &self.terrain
+    }
+
     /// Every mode change so far, in order.
     pub fn changes(&self) -> &[ModeChange] {
         &self.changes
@@ -91,6 +99,9 @@ impl Controller for Runtime {
         let out = self.behavior.step(state, &self.residuals, now_ns);
         if let Some(c) = out.change {
             self.changes.push(c);
+        }
+        if let Some(t) = out.terrain {
+            self.terrain = t;
         }
         let inputs = self.pairing.computed(state, out.command, out.status);
         let r = self.observer.step(state, &inputs.pwm, &inputs.status);
