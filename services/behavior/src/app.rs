@@ -5,7 +5,8 @@
 //! 1. **start-up**: load `robot.toml`, `gait.toml` and, with `--scenario`, the scenario's
 //!    `[task]` (climb when absent); build the [`Behavior`](crate::Behavior); open the bus under
 //!    the prefix (subscribers of `state` and `residuals`, publishers of `behavior` and
-//!    `command`); install the SIGINT/SIGTERM flag; reserve the mode-change list of the report;
+//!    `command`) — the SIGINT/SIGTERM flag installed before all of it, so that a signal during
+//!    start-up is a clean stop; reserve the mode-change list of the report;
 //!    trace `behavior ready` and tell a supervisor [`ChildStatus::Ready`]
 //!    (`proprio_bus::status`);
 //! 2. **every state sample** (the gateway's `state` topic wakes the loop, 1 kHz): take the
@@ -119,6 +120,13 @@ struct Ports {
 
 /// Runs the behavior until a signal or `--seconds`.
 pub fn run(args: &BehaviorArgs) -> anyhow::Result<()> {
+    // First: a Ctrl-C (or a supervisor's SIGINT) while the behavior builds and opens the bus
+    // is a clean stop too, not death by the signal.
+    let stop = Arc::new(AtomicBool::new(false));
+    for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+        signal_hook::flag::register(sig, Arc::clone(&stop))
+            .context("cannot install signal handler")?;
+    }
     let robot: RobotConfig = proprio_config::load(&args.robot)?;
     let gait: GaitConfig = proprio_config::load(&args.gait)?;
     let task = match &args.scenario {
@@ -136,11 +144,6 @@ pub fn run(args: &BehaviorArgs) -> anyhow::Result<()> {
         status: bus.publisher::<BehaviorStatus>(Topic::Behavior)?,
         command: bus.publisher::<Command>(Topic::Command)?,
     };
-    let stop = Arc::new(AtomicBool::new(false));
-    for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
-        signal_hook::flag::register(sig, Arc::clone(&stop))
-            .context("cannot install signal handler")?;
-    }
     let until = args.seconds.map(|s| Instant::now() + Duration::from_secs_f64(s));
     let stopping = || stop.load(Ordering::Relaxed) || until.is_some_and(|t| Instant::now() >= t);
 

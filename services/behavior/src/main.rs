@@ -3,6 +3,7 @@
 
 use clap::Parser;
 use proprio_behavior::app::{run, BehaviorArgs};
+use std::io::Write;
 use std::process::ExitCode;
 
 #[derive(Parser)]
@@ -18,6 +19,9 @@ struct Cli {
 
 fn main() -> ExitCode {
     tracing_subscriber::fmt()
+        // Output to a closed terminal is best effort: by default a failed write is reported with
+        // `eprintln!`, which panics when stderr is the closed pipe of a killed supervisor.
+        .log_internal_errors(false)
         .with_env_filter(
             tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "info".into()),
         )
@@ -26,7 +30,8 @@ fn main() -> ExitCode {
     match run(&Cli::parse().args) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("proprio-behavior: {e:#}");
+            // Best effort: not `eprintln!`, which panics when stderr is a closed pipe.
+            let _ = writeln!(std::io::stderr().lock(), "proprio-behavior: {e:#}");
             ExitCode::FAILURE
         }
     }
