@@ -52,6 +52,34 @@ pub struct Summary {
     /// With `ended_by: "failed"`: the child that failed and how (absent otherwise).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub failure: Option<Failure>,
+    /// Every death of a child that the supervision policy answered with a restart, in order
+    /// (empty in process, and under stop-all).
+    #[serde(default)]
+    pub restarts: Vec<Restart>,
+}
+
+/// A child's death that the supervision policy answered with a restart
+/// (`tools/proprio/src/sim/policy.rs`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Restart {
+    /// `observer` or `behavior`.
+    pub child: String,
+    /// When it was found dead: wall time since supervision began, s.
+    pub time_s: f64,
+    /// The board's time in the newest state on the bus then, s; `null` before any state.
+    pub board_time_s: Option<f64>,
+    /// Its exit status in words (`signal: 9 (SIGKILL)`, `exit status: 1`).
+    pub status: String,
+    /// Its exit code, `null` if a signal ended it.
+    pub exit_code: Option<i32>,
+    /// The signal that ended it, `null` if it exited.
+    pub signal: Option<i32>,
+    /// How long the supervisor waited before starting it again, ms.
+    pub backoff_ms: u64,
+    /// The dead process's bus nodes whose stale resources the supervisor removed.
+    pub stale_nodes_removed: u64,
+    /// Started again; `false` when the run ended during the backoff.
+    pub restarted: bool,
 }
 
 /// The child whose exit ended a run (`ended_by: "failed"`), and what the summary was made
@@ -425,6 +453,16 @@ pub fn human(s: &Summary) -> String {
     }
     if let Some(f) = &s.failure {
         let _ = writeln!(out, "  FAILED: {f}");
+    }
+    for r in &s.restarts {
+        let _ = writeln!(
+            out,
+            "  {} died ({}) after {:.1} s{}",
+            r.child,
+            r.status,
+            r.time_s,
+            if r.restarted { ", restarted" } else { "; the run ended before its restart" }
+        );
     }
     let _ = writeln!(
         out,

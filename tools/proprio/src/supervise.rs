@@ -213,6 +213,11 @@ impl Service {
         self.spec.name
     }
 
+    /// Its process id (a reaped child's too: what its dead bus nodes are known by).
+    pub fn pid(&self) -> u32 {
+        self.child.id()
+    }
+
     /// Waits for what `self.spec.ready` names; the board's pseudo-terminal for
     /// [`Readiness::Pty`]. A child that exits first, a status that does not read, a wait past
     /// its time and `stop` raised (Ctrl-C during start-up) are errors naming the child.

@@ -2,6 +2,7 @@
 //! by its parser (`proprio_config::cli`); `--seconds` of `proprio sim` by the scenario key it
 //! overrides, in [`super::run`].
 
+use super::policy::{self, Policy, RestartSet, RESTART_BACKOFF_MS, RESTART_MAX};
 use clap::Args;
 use proprio_config::cli;
 use std::path::PathBuf;
@@ -28,6 +29,37 @@ pub struct ServiceArgs {
     /// observer (see docs/design.md §Lifecycle: without it a busy machine stalls the 1 kHz loop).
     #[arg(long)]
     pub no_realtime: bool,
+    #[command(flatten)]
+    pub supervision: SupervisionArgs,
+}
+
+/// What the supervisor does when a child dies (`super::policy`), shared by `proprio sim` and
+/// `proprio run`, whose defaults differ.
+#[derive(clap::Args, Debug, Clone)]
+pub struct SupervisionArgs {
+    /// Services restarted when they die: `none`, or `observer`, `behavior`, comma-separated
+    /// (default: none for `proprio sim`, observer,behavior for `proprio run`). Any other
+    /// child's death stops the run (stop-all). Multi-process runs only.
+    #[arg(long, value_name = "SERVICES", value_parser = policy::parse_restart)]
+    pub restart: Option<RestartSet>,
+    /// Restarts of one service a run allows; its next death fails the run. 1 to 100.
+    #[arg(long, default_value_t = RESTART_MAX, value_parser = cli::count(1u32..=100))]
+    pub restart_max: u32,
+    /// Wait before a service's first restart, ms; doubled at each of its next ones, at most
+    /// 30 s. 10 to 10000.
+    #[arg(long, default_value_t = RESTART_BACKOFF_MS, value_parser = cli::count(10u64..=10_000))]
+    pub restart_backoff_ms: u64,
+}
+
+impl SupervisionArgs {
+    /// The policy these flags give, `default` where `--restart` is not given.
+    pub(super) fn policy(&self, default: RestartSet) -> Policy {
+        Policy {
+            restart: self.restart.clone().unwrap_or(default).0,
+            restart_max: self.restart_max,
+            backoff: std::time::Duration::from_millis(self.restart_backoff_ms),
+        }
+    }
 }
 
 /// `--host-stall-max-ms` unless given, ms.

@@ -178,5 +178,6 @@ pub(super) fn run_in_process(
             board: Some(board),
         },
         failure: None,
+        restarts: Vec::new(),
     })
 }

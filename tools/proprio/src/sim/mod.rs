@@ -31,7 +31,11 @@
 //! 4. **supervision** (main thread, every 20 ms): reap the children. The run ends when the
 //!    board exits 0 (its `--seconds` of board time — the scenario's `[run] duration_s` or
 //!    `--seconds` — passed), when the behavior reports done, when the board reports a fall
-//!    (`ChildStatus::Fell`), or on Ctrl-C. Any other exit of a child is a failure;
+//!    (`ChildStatus::Fell`), or on Ctrl-C. Any other exit of a child is a failure — unless
+//!    the supervision policy (`policy`, `--restart`) restarts that child: then its dead
+//!    process's bus nodes are reclaimed, it is started again after a backoff (the others run
+//!    on; the gateway sends zero PWM while no command is fresh) and the death is listed in the
+//!    summary's `restarts`; a death past `--restart-max` is a failure;
 //! 5. **stop** (main thread): SIGINT to board, gateway, behavior and observer in that order,
 //!    SIGKILL after a grace period; a child that then exits non-zero is a failure. Children
 //!    take repeated signals as one stop (a terminal's Ctrl-C reaches them before ours). On a
@@ -63,13 +67,16 @@
 //!   `DIR`), the output directory, the signal flag, the outcome;
 //! - [`in_process`]: the lockstep run;
 //! - [`children`]: the children of a multi-process run, described as data;
-//! - [`processes`]: the multi-process run — start, supervise, stop, summarise;
+//! - [`policy`]: what the supervisor does when a child dies (stop-all, or restart with
+//!   backoff and a limit) and the reclaiming of a dead child's bus resources;
+//! - [`processes`]: the multi-process run — start, supervise, restart, stop, summarise;
 //! - [`record`]: the recorder thread of the multi-process run and the truth log.
 
 mod args;
 mod children;
 mod in_process;
 mod plan;
+mod policy;
 mod processes;
 mod record;
 
@@ -81,6 +88,7 @@ use anyhow::{bail, Context};
 use args::HOST_STALL_MAX_MS;
 use in_process::run_in_process;
 use plan::{out_dir, stop_on_signals, Plan};
+use policy::Policy;
 use processes::run_processes;
 use proprio_sim::Scenario;
 use std::io::Write;
@@ -113,6 +121,7 @@ pub fn run_robot(args: &RunArgs) -> anyhow::Result<()> {
         out,
         port: Some(args.port.clone()),
         link_timeout: Duration::from_secs_f64(args.link_timeout),
+        policy: args.services.supervision.policy(Policy::run_default()),
         _lock: lock,
     };
     let stop = stop_on_signals()?;
@@ -143,6 +152,9 @@ pub fn run(args: &SimArgs) -> anyhow::Result<()> {
     if args.host_stall_rate > 0.0 && !args.in_process {
         bail!("--host-stall-rate needs --in-process (the processes stall by themselves)");
     }
+    if args.in_process && args.services.supervision.restart.is_some() {
+        bail!("--restart needs the multi-process run (in process nothing can die alone)");
+    }
     let scenario = Scenario::load(&args.scenario)?;
     if let Some(s) = args.seconds {
         // `--seconds` overrides `[run] duration_s` for the run's length only (the scenario
@@ -166,6 +178,7 @@ pub fn run(args: &SimArgs) -> anyhow::Result<()> {
         port: None,
         // The simulated board's pseudo-terminal is there once it has reported it.
         link_timeout: Duration::from_secs(60),
+        policy: args.services.supervision.policy(Policy::sim_default()),
         _lock: lock,
     };
     let stop = stop_on_signals()?;

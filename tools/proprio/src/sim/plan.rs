@@ -1,6 +1,7 @@
 //! What a run is once its arguments are resolved ([`Plan`]), where it writes, the signal flag
 //! that interrupts it, and its outcome from the world's truth.
 
+use super::policy::Policy;
 use crate::summary::Outcome;
 use anyhow::bail;
 use anyhow::Context;
@@ -25,6 +26,8 @@ pub(super) struct Plan {
     pub port: Option<PathBuf>,
     /// `proprio run`: how long the gateway has to exchange a hello with the board.
     pub link_timeout: Duration,
+    /// What the supervisor does when a child dies (multi-process runs).
+    pub policy: Policy,
     /// Held for the run: `out` is this run's alone.
     pub _lock: RunLock,
 }

@@ -7,13 +7,14 @@
 
 use super::children::children;
 use super::plan::{outcome, Plan};
+use super::policy::{remove_dead_nodes_of, Policy};
 use super::record::{log_recording, read_truth_log, record, Flags};
 use super::SimArgs;
 use crate::summary::{
     BoardSummary, ContactRecord, DetectionRecord, EndedBy, Failure, GatewayCounters, LinkSummary,
-    LoopStats, Runner, Summary, TerrainStep,
+    LoopStats, Restart, Runner, Summary, TerrainStep,
 };
-use crate::supervise::{read_report, start_all, stop_each, Service};
+use crate::supervise::{read_report, start_all, stop_each, Readiness, Service};
 use anyhow::{anyhow, bail, Context};
 use proprio_behavior::BehaviorReport;
 use proprio_bus::{ChildStatus, Mode};
@@ -78,8 +79,10 @@ pub(super) fn run_processes(
     let flags = Arc::new(Flags::default());
 
     // On an early error the children started are stopped.
+    let mut board_pty: Option<String> = None;
     let mut kids = start_all(&children(args, plan, &prefix), stop, |pty| {
         info!(%pty, %prefix, "simulated board up");
+        board_pty = Some(pty.to_owned());
     })?;
 
     let recorder = {
@@ -106,13 +109,22 @@ pub(super) fn run_processes(
         timeout: plan.link_timeout,
         fail: plan.duration_s.is_finite(),
     });
-    let supervised = supervise(&mut kids, stop, &flags, deadline, link);
+    for kid in &kids {
+        info!(name = kid.name(), policy = plan.policy.describe(kid.name()), "supervised");
+    }
+    let mut restarts = Restarts::new(&plan.policy, kids.len());
+    let ctx = Watch { stop, flags: &flags, deadline, link, pty: board_pty.as_deref() };
+    let supervised = supervise(&mut kids, &ctx, &mut restarts);
     // The board first, so that simulated time stops with the run.
     let stopped = stop_each(&mut kids);
     flags.quit.store(true, Ordering::Relaxed);
     let recorded = recorder.join().map_err(|_| anyhow!("the recorder thread panicked"));
     let mut ended = supervised.map_err(|e| anyhow!("{e:#}"))?;
     for (name, result) in stopped {
+        // A child waiting for its restart died long before; its death is in `restarts`.
+        if restarts.waiting(name) {
+            continue;
+        }
         match result {
             // A child that fails while stopping fails the run (the first one, unless one died
             // before).
@@ -130,7 +142,7 @@ pub(super) fn run_processes(
         Ok(stats) => log_recording(&out.join("recording.mcap"), &stats),
         Err(e) => warn!("no recording: {e:#}"),
     }
-    summarise_processes(args, plan, ended, &report, &truth_log)
+    summarise_processes(args, plan, ended, restarts.records, &report, &truth_log)
 }
 
 /// Whether `statuses` say the robot fell.
@@ -147,17 +159,52 @@ struct LinkWait<'a> {
     fail: bool,
 }
 
+/// What supervision decides from, besides the children.
+struct Watch<'a> {
+    stop: &'a AtomicBool,
+    flags: &'a Flags,
+    deadline: Option<Instant>,
+    link: Option<LinkWait<'a>>,
+    /// The simulated board's pseudo-terminal, for a restarted child's arguments.
+    pty: Option<&'a str>,
+}
+
+/// The supervision policy at work: each child's restarts so far, the restart it waits for,
+/// and the record of every death it answered.
+struct Restarts<'a> {
+    policy: &'a Policy,
+    /// Per child, in start order: restarts done.
+    done: Vec<u32>,
+    /// Per child: when it is due to start again (it is dead meanwhile), and its record.
+    due: Vec<Option<(Instant, usize)>>,
+    /// Per child: restarted, and not yet reported ready.
+    starting: Vec<Option<Instant>>,
+    records: Vec<Restart>,
+}
+
+impl<'a> Restarts<'a> {
+    fn new(policy: &'a Policy, children: usize) -> Self {
+        Self {
+            policy,
+            done: vec![0; children],
+            due: vec![None; children],
+            starting: vec![None; children],
+            records: Vec::new(),
+        }
+    }
+
+    /// Whether the child named `name` is dead, waiting for its restart.
+    fn waiting(&self, name: &str) -> bool {
+        self.due.iter().filter_map(|d| d.map(|(_, r)| r)).any(|r| self.records[r].child == name)
+    }
+}
+
 /// Reaps the children until the run ends; why it ended, or the failure naming the child. It
 /// decides from exits, the children's statuses ([`ChildStatus::Fell`], the gateway's
 /// [`ChildStatus::Linked`]), the behavior's mode on the bus (`flags.done`), the deadline and
-/// the signal flag — never from their output.
-fn supervise(
-    kids: &mut [Service],
-    stop: &AtomicBool,
-    flags: &Flags,
-    deadline: Option<Instant>,
-    link: Option<LinkWait>,
-) -> anyhow::Result<Ended> {
+/// the signal flag — never from their output. A child the policy restarts is, on its death,
+/// reclaimed from the bus and started again after its backoff, while the others run on.
+fn supervise(kids: &mut [Service], ctx: &Watch, restarts: &mut Restarts) -> anyhow::Result<Ended> {
     let started = Instant::now();
     let mut linked = false;
     let mut warnings = 0u32;
@@ -170,23 +217,47 @@ fn supervise(
         )
     };
     loop {
-        if stop.load(Ordering::Relaxed) {
+        if ctx.stop.load(Ordering::Relaxed) {
             return Ok(Ended::Run(EndedBy::Interrupted));
         }
-        if deadline.is_some_and(|d| Instant::now() >= d) {
-            if let Some(w) = link.as_ref().filter(|_| !linked) {
+        if ctx.deadline.is_some_and(|d| Instant::now() >= d) {
+            if let Some(w) = ctx.link.as_ref().filter(|_| !linked) {
                 bail!("{}", no_board(w));
             }
             return Ok(Ended::Run(EndedBy::Duration));
         }
         let mut fallen = false;
-        for kid in kids.iter_mut() {
+        for (i, kid) in kids.iter_mut().enumerate() {
+            if let Some((due, record)) = restarts.due[i] {
+                if Instant::now() < due {
+                    continue;
+                }
+                let spec = kid.spec.clone();
+                *kid = Service::start(&spec, ctx.pty)
+                    .with_context(|| format!("cannot restart the {}", spec.name))?;
+                restarts.records[record].restarted = true;
+                restarts.due[i] = None;
+                restarts.starting[i] = Some(Instant::now());
+            }
             let statuses = kid.statuses()?;
             fallen |= fell(&statuses);
             if !linked && statuses.contains(&ChildStatus::Linked) {
                 linked = true;
                 if warnings > 0 {
                     info!("the gateway linked with the board at last");
+                }
+            }
+            if let Some(since) = restarts.starting[i] {
+                if statuses.contains(&ChildStatus::Ready) {
+                    info!(name = kid.name(), pid = kid.pid(), "restarted and ready");
+                    restarts.starting[i] = None;
+                } else if let Readiness::Ready(t) = kid.spec.ready {
+                    if since.elapsed() > t {
+                        bail!(
+                            "the {} restarted did not report that it is ready within {t:?}",
+                            kid.name()
+                        );
+                    }
                 }
             }
             if let Some(status) = kid.exited()? {
@@ -198,20 +269,61 @@ fn supervise(
                 }
                 // A Ctrl-C at the terminal reaches the children too: one may be gone before
                 // this loop saw the flag.
-                if stop.load(Ordering::Relaxed) {
+                if ctx.stop.load(Ordering::Relaxed) {
                     return Ok(Ended::Run(EndedBy::Interrupted));
                 }
-                warn!(name = kid.name(), %status, "exited unexpectedly");
-                return Ok(Ended::Died { child: kid.name(), status });
+                let name = kid.name();
+                let policy = restarts.policy;
+                if policy.restarts(name) && restarts.done[i] < policy.restart_max {
+                    let backoff = policy.backoff_after(restarts.done[i]);
+                    // Before it starts again: its ports' slots in every service are freed, and
+                    // a new node of the same name finds no dead one.
+                    let removed = remove_dead_nodes_of(kid.pid()).unwrap_or_else(|e| {
+                        warn!(name, "{e:#}");
+                        0
+                    });
+                    let board_us = ctx.flags.board_time_us.load(Ordering::Relaxed);
+                    let failure = Failure::new(name, status);
+                    warn!(
+                        name,
+                        %status,
+                        stale_nodes_removed = removed,
+                        "exited unexpectedly; restarting it in {} ms ({} of {})",
+                        backoff.as_millis(),
+                        restarts.done[i] + 1,
+                        policy.restart_max
+                    );
+                    restarts.records.push(Restart {
+                        child: name.to_owned(),
+                        time_s: started.elapsed().as_secs_f64(),
+                        board_time_s: (board_us > 0).then(|| board_us as f64 * 1e-6),
+                        status: failure.status,
+                        exit_code: failure.exit_code,
+                        signal: failure.signal,
+                        backoff_ms: backoff.as_millis() as u64,
+                        stale_nodes_removed: removed,
+                        restarted: false,
+                    });
+                    restarts.done[i] += 1;
+                    restarts.starting[i] = None;
+                    restarts.due[i] = Some((Instant::now() + backoff, restarts.records.len() - 1));
+                    continue;
+                }
+                if policy.restarts(name) {
+                    warn!(name, %status, "exited unexpectedly, past its {} restarts", policy.restart_max);
+                } else {
+                    warn!(name, %status, "exited unexpectedly");
+                }
+                return Ok(Ended::Died { child: name, status });
             }
         }
         if fallen {
             return Ok(Ended::Run(EndedBy::Fell));
         }
-        if flags.done.load(Ordering::Relaxed) {
+        if ctx.flags.done.load(Ordering::Relaxed) {
             return Ok(Ended::Run(EndedBy::Done));
         }
-        if let Some(w) = link.as_ref().filter(|_| !linked) {
+        if let Some(w) = ctx.link.as_ref().filter(|_| !linked) {
             if started.elapsed() >= w.timeout * (warnings + 1) {
                 if w.fail {
                     bail!("{}", no_board(w));
@@ -248,6 +360,7 @@ fn summarise_processes(
     args: &SimArgs,
     plan: &Plan,
     ended: Ended,
+    restarts: Vec<Restart>,
     report: &dyn Fn(&str) -> PathBuf,
     truth_log: &Path,
 ) -> anyhow::Result<Summary> {
@@ -268,8 +381,11 @@ fn summarise_processes(
         report_of(&report("observer"), "observer", lenient, &mut missing)?;
     let behavior: Option<BehaviorReport> =
         report_of(&report("behavior"), "behavior", lenient, &mut missing)?;
+    // A restarted child's report is its last process's: what it counts over the whole run
+    // comes from the recording.
+    let restarted = |child: &str| restarts.iter().any(|r| r.child == child);
     // What a missing report held, from the recording (complete: the recorder ran to the end).
-    let recording = if missing.is_empty() {
+    let recording = if missing.is_empty() && restarts.is_empty() {
         Recording::default()
     } else {
         Recording::open(plan.out.join("recording.mcap")).unwrap_or_else(|e| {
@@ -327,6 +443,10 @@ fn summarise_processes(
     // Without the behavior's report: its commands and its last status on the bus; its mode
     // changes (with their reasons) are in its report only.
     let (cycles, mode, mode_changes, terrain) = match behavior {
+        // Its mode changes and terrain estimate are its last process's (docs/outputs.md).
+        Some(b) if restarted("behavior") => {
+            (recording.commands.len() as u64, b.mode, b.mode_changes, b.terrain)
+        }
         Some(b) => (b.cycles, b.mode, b.mode_changes, b.terrain),
         None => (
             recording.commands.len() as u64,
@@ -336,8 +456,10 @@ fn summarise_processes(
         ),
     };
     let detections = match &observer {
-        Some(o) => o.detections.iter().map(DetectionRecord::from).collect(),
-        None => recording.detections.iter().map(|(_, d)| DetectionRecord::from(d)).collect(),
+        Some(o) if !restarted("observer") => {
+            o.detections.iter().map(DetectionRecord::from).collect()
+        }
+        _ => recording.detections.iter().map(|(_, d)| DetectionRecord::from(d)).collect(),
     };
     let sim_time_s = match &board {
         Some(b) => b.board_time_s,
@@ -368,5 +490,6 @@ fn summarise_processes(
         },
         link: LinkSummary { gateway: gateway_counters, board: board_summary },
         failure,
+        restarts,
     })
 }

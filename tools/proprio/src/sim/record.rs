@@ -10,7 +10,7 @@ use proprio_bus::{
 use proprio_recording::{Overflow, Recorder, RecorderConfig, RecorderStats};
 use proprio_sim::TruthEvent;
 use std::path::Path;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::time::Duration;
 use tracing::{info, warn};
 
@@ -21,6 +21,9 @@ pub(super) struct Flags {
     pub done: AtomicBool,
     /// The run is over: the recorder stops reading the bus.
     pub quit: AtomicBool,
+    /// The board's time in the newest state the recorder read, µs (0 before any): when a
+    /// restarted child died, in the recording's time.
+    pub board_time_us: AtomicU64,
 }
 
 /// The recorder thread: every topic of `prefix` into `path` until `flags.quit`, then the truth
@@ -46,6 +49,7 @@ pub(super) fn record(
             board_ns = s.board_time_us * 1000;
             rec.state(board_ns, &s);
         })?;
+        flags.board_time_us.store(board_ns / 1000, Ordering::Relaxed);
         commands.drain(|c| {
             rec.command(board_ns, &c);
         })?;
