@@ -296,7 +296,7 @@ fn supervise(kids: &mut [Service], ctx: &Watch, restarts: &mut Restarts) -> anyh
                     restarts.records.push(Restart {
                         child: name.to_owned(),
                         time_s: started.elapsed().as_secs_f64(),
-                        board_time_s: (board_us > 0).then(|| board_us as f64 * 1e-6),
+                        board_time_s: (board_us > 0).then_some(board_us as f64 * 1e-6),
                         status: failure.status,
                         exit_code: failure.exit_code,
                         signal: failure.signal,
