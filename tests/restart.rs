@@ -174,7 +174,11 @@ fn killed_behavior_and_observer_are_restarted_and_the_run_goes_on() {
         killed.push(pid);
         // It runs again for a while before the next death.
         std::thread::sleep(Duration::from_secs(2));
-        assert!(Path::new(&format!("/proc/{back}")).exists(), "{child} died again");
+        if !Path::new(&format!("/proc/{back}")).exists() {
+            // What the supervisor and the children said is why.
+            let out = run.output();
+            panic!("{child}died again:\n{}", String::from_utf8_lossy(&out.stderr));
+        }
     }
 
     let out = run.output();
@@ -310,4 +314,65 @@ fn bad_restart_flags_are_refused_naming_what_is_allowed() {
         .unwrap();
     assert_eq!(out.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&out.stderr).contains("--restart needs the multi-process"));
+}
+
+/// Issue 17.9: `proprio run`'s default policy restarts the behavior. Against a board on a
+/// pseudo-terminal (the simulated one, started on its own as a real board would be), a
+/// SIGKILL of the behavior does not end the run: it goes on to its `--seconds`, and the
+/// summary lists the restart.
+#[test]
+fn proprio_run_restarts_the_behavior_by_default() {
+    let _slot = realtime_slot();
+    let dir = TempDir::new("run-restart");
+    let prefix = unique_prefix("run-restart");
+    let mut board = proprio();
+    board
+        .arg("fakeboard")
+        .arg("--robot")
+        .arg(config("robot.toml"))
+        .arg("--scenario")
+        .arg(config("scenarios/flat.toml"))
+        .arg("--report")
+        .arg(dir.path("board-alone.json"))
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null());
+    let mut board = common::Proc::spawn("fakeboard", board);
+    let (pty, _stdout) = common::read_line_starting(board.take_stdout(), "PTY ");
+    let out = dir.path("run");
+    let mut run = proprio();
+    run.arg("run")
+        .arg("--robot")
+        .arg(config("robot.toml"))
+        .arg("--gait")
+        .arg(config("gait.toml"))
+        .arg("--gateway-config")
+        .arg(config("gateway.toml"))
+        .arg("--observer-config")
+        .arg(config("observer.toml"))
+        .args(["--port", &pty, "--seconds", "6", "--prefix", &prefix])
+        .arg("--out")
+        .arg(&out)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped());
+    let run = Run::spawn(run, &prefix);
+    let d = out.display().to_string();
+    pid_other_than(&[&d, "proprio gateway "], None);
+    let behavior = pid_other_than(&[&d, "proprio behavior "], None);
+    std::thread::sleep(Duration::from_secs(1));
+    kill9(behavior);
+    reaped(behavior);
+    let back = pid_other_than(&[&d, "proprio behavior "], Some(behavior));
+    assert_ne!(back, behavior);
+    let result = run.output();
+    let stderr = String::from_utf8_lossy(&result.stderr).into_owned();
+    assert_eq!(result.status.code(), Some(0), "{stderr}");
+    let s = read_json(&out.join("summary.json"));
+    assert_eq!(s["ended_by"], "duration", "{s}");
+    let restarts = s["restarts"].as_array().unwrap();
+    assert_eq!(restarts.len(), 1, "{s}");
+    assert_eq!(restarts[0]["child"], "behavior", "{s}");
+    assert_eq!(restarts[0]["restarted"], true, "{s}");
+    assert!(s["link"]["gateway"]["commands_zeroed_by_timeout"].as_u64().unwrap() > 0, "{s}");
+    drop(board);
+    assert!(gone(&prefix).is_empty());
 }
