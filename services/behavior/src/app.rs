@@ -5,7 +5,8 @@
 //! 1. **start-up**: load `robot.toml`, `gait.toml` and, with `--scenario`, the scenario's
 //!    `[task]` (climb when absent); build the [`Behavior`](crate::Behavior); open the bus under
 //!    the prefix (subscribers of `state` and `residuals`, publishers of `behavior`,
-//!    `command` and `terrain`); install the SIGINT/SIGTERM flag; reserve the mode-change list of the report;
+//!    `command` and `terrain`) — the SIGINT/SIGTERM flag installed before all of it, so that a
+//!    signal during start-up is a clean stop; reserve the mode-change list of the report;
 //!    trace `behavior ready` and tell a supervisor [`ChildStatus::Ready`]
 //!    (`proprio_bus::status`);
 //! 2. **every state sample** (the gateway's `state` topic wakes the loop, 1 kHz): take the
@@ -121,6 +122,9 @@ struct Ports {
 
 /// Runs the behavior until a signal or `--seconds`.
 pub fn run(args: &BehaviorArgs) -> anyhow::Result<()> {
+    // First: a Ctrl-C (or a supervisor's SIGINT) while the behavior builds and opens the bus
+    // is a clean stop too, not death by the signal.
+    let stop = proprio_rt::stop_on_signals().context("cannot install signal handler")?;
     let robot: RobotConfig = proprio_config::load(&args.robot)?;
     let gait: GaitConfig = proprio_config::load(&args.gait)?;
     let task = match &args.scenario {
@@ -139,7 +143,6 @@ pub fn run(args: &BehaviorArgs) -> anyhow::Result<()> {
         command: bus.publisher::<Command>(Topic::Command)?,
         terrain: bus.publisher::<TerrainEstimate>(Topic::Terrain)?,
     };
-    let stop = proprio_rt::stop_on_signals().context("cannot install signal handler")?;
     let until = args.seconds.map(|s| Instant::now() + Duration::from_secs_f64(s));
     let stopping = || stop.load(Ordering::Relaxed) || until.is_some_and(|t| Instant::now() >= t);
 
