@@ -19,9 +19,14 @@
 //! ```
 //!
 //! Flags that set no file's key are checked as clap parses them, by the parsers of [`cli`].
+//!
+//! A default path such as `config/robot.toml` is read from the configuration directory
+//! (`--config-dir`, `$PROPRIO_CONFIG_DIR`, `./config`, `/etc/proprio`, else the copies built
+//! into the binary): [`dir`].
 
 mod check;
 pub mod cli;
+pub mod dir;
 pub mod hardware;
 pub mod robot;
 
@@ -37,6 +42,21 @@ use std::path::{Path, PathBuf};
 pub enum ConfigError {
     #[error("{file}: cannot read: {error}")]
     Io { file: PathBuf, error: std::io::Error },
+    /// A file of the configuration directory ([`dir`]) it does not hold.
+    #[error(
+        "{file}: cannot read: {error} (configuration directory: {dir}; `proprio config dump DIR` \
+         writes a complete set)"
+    )]
+    InDir { file: PathBuf, dir: String, error: std::io::Error },
+    /// A `config/…` path with no configuration directory that the built-in copies lack.
+    #[error(
+        "{file}: no such built-in file (no configuration directory; built in: {})",
+        known.join(", ")
+    )]
+    NotBuiltIn { file: PathBuf, known: Vec<String> },
+    /// `--config-dir` or `$PROPRIO_CONFIG_DIR` is not a usable directory.
+    #[error(transparent)]
+    Dir(#[from] dir::DirError),
     /// TOML syntax, a missing or unknown key, or a value of the wrong type. The message from the
     /// parser names the key and shows the line.
     #[error("{file}: {message}")]
@@ -82,10 +102,14 @@ pub fn check_overrides<T: Validate>(
     check.finish()
 }
 
-/// Reads, parses and validates one configuration file.
+/// Reads, parses and validates one configuration file. A logical path (`config/…`) is read
+/// from the configuration directory ([`dir`]); every message names the file actually read.
 pub fn load<T: DeserializeOwned + Validate>(file: impl AsRef<Path>) -> Result<T, ConfigError> {
-    let file = file.as_ref();
-    let text = std::fs::read_to_string(file)
-        .map_err(|error| ConfigError::Io { file: file.to_owned(), error })?;
-    parse(file, &text)
+    let (file, text) = dir::chosen()?.read(file.as_ref())?;
+    parse(&file, &text)
+}
+
+/// The file [`load`] reads for `file`: on disk, or `<built-in>/NAME`.
+pub fn resolve(file: impl AsRef<Path>) -> Result<PathBuf, ConfigError> {
+    Ok(dir::chosen()?.source(file.as_ref())?.shown())
 }

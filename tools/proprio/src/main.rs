@@ -15,11 +15,17 @@
 //! - `proprio experiment table2`: the paper's Table II and Figs. 3–4 on the simulated robot.
 //! - `proprio plot`: residuals, PD tracking error and toe force per leg from a recording.
 //! - `proprio sysid`: the leg parameters and delay identified from a free-swing recording.
+//! - `proprio config`: the configuration directory in use, and the defaults to edit.
+//!
+//! `--config-dir DIR` (before or after the subcommand) chooses where the default paths
+//! (`config/…`) are read from; without it `$PROPRIO_CONFIG_DIR`, `./config`, `/etc/proprio`,
+//! else the copies built in (`proprio_config::dir`).
 //!
 //! The services run as subcommands of this one binary too, so that `cargo run -p proprio`
 //! alone builds everything a run starts: the supervisor starts `proprio <service>` children
 //! from its own executable.
 
+mod config_dir;
 mod experiment;
 mod hold;
 mod loopback;
@@ -44,6 +50,10 @@ use std::process::ExitCode;
     about = "Proprioceptive stair climbing runtime for a Minitaur-class quadruped"
 )]
 struct Cli {
+    /// Read the default configuration (every `config/...` path) from DIR. Without it:
+    /// $PROPRIO_CONFIG_DIR, ./config, /etc/proprio, else the copies built into proprio.
+    #[arg(long, global = true, value_name = "DIR")]
+    config_dir: Option<std::path::PathBuf>,
     #[command(subcommand)]
     command: Command,
 }
@@ -85,6 +95,11 @@ enum Command {
     Survey(survey_cmd::SurveyArgs),
     /// Identify the leg parameters and the board delay from a free-swing recording (paper II.B).
     Sysid(sysid_cmd::SysidArgs),
+    /// Where the configuration is read from (`show`), and the defaults to edit (`dump DIR`).
+    Config {
+        #[command(subcommand)]
+        command: config_dir::ConfigCommand,
+    },
 }
 
 #[derive(Subcommand)]
@@ -104,6 +119,16 @@ fn main() -> ExitCode {
         )
         .with_writer(std::io::stderr)
         .init();
+    let chosen = match config_dir::choose(cli.config_dir.as_deref()) {
+        Ok(chosen) => chosen,
+        Err(e) => {
+            let _ = writeln!(std::io::stderr().lock(), "proprio: {e:#}");
+            return ExitCode::FAILURE;
+        }
+    };
+    if matches!(cli.command, Command::Sim(_) | Command::Run(_) | Command::Survey(_)) {
+        tracing::info!("configuration: {chosen}");
+    }
     let result = match cli.command {
         Command::Model { command: ModelCommand::Eval(args) } => model_eval::run(&args),
         Command::Gateway(args) => proprio_gateway::app::run(&args),
@@ -119,6 +144,7 @@ fn main() -> ExitCode {
         Command::Plot(args) => plot_cmd::run(&args),
         Command::Sysid(args) => sysid_cmd::run(&args),
         Command::Survey(args) => survey_cmd::run(&args),
+        Command::Config { command } => config_dir::run(&command, chosen),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
