@@ -15,6 +15,7 @@
 //! - `proprio experiment table2`: the paper's Table II and Figs. 3–4 on the simulated robot.
 //! - `proprio plot`: residuals, PD tracking error and toe force per leg from a recording.
 //! - `proprio sysid`: the leg parameters and delay identified from a free-swing recording.
+//! - `proprio doctor`: whether this computer can hold 1 kHz, each verdict with its fix.
 //! - `proprio config`: the configuration directory in use, and the defaults to edit.
 //!
 //! `--config-dir DIR` (before or after the subcommand) chooses where the default paths
@@ -26,6 +27,7 @@
 //! from its own executable.
 
 mod config_dir;
+mod doctor;
 mod experiment;
 mod hold;
 mod loopback;
@@ -95,6 +97,9 @@ enum Command {
     Survey(survey_cmd::SurveyArgs),
     /// Identify the leg parameters and the board delay from a free-swing recording (paper II.B).
     Sysid(sysid_cmd::SysidArgs),
+    /// Check this computer for the 1 kHz loop: kernel, real-time limits, CPU governor and
+    /// isolation, /dev/shm, the serial port and a timer measurement, each with its fix.
+    Doctor(doctor::DoctorArgs),
     /// Where the configuration is read from (`show`), and the defaults to edit (`dump DIR`).
     Config {
         #[command(subcommand)]
@@ -144,6 +149,7 @@ fn main() -> ExitCode {
         Command::Plot(args) => plot_cmd::run(&args),
         Command::Sysid(args) => sysid_cmd::run(&args),
         Command::Survey(args) => survey_cmd::run(&args),
+        Command::Doctor(args) => doctor::run(&args),
         Command::Config { command } => config_dir::run(&command, chosen),
     };
     match result {
