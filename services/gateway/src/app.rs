@@ -11,6 +11,12 @@
 //!    `silence_timeout_ms` is named in a warning and asked for its hello again (step 3);
 //! 5. on SIGINT/SIGTERM (or `--seconds`), send a disarming zero command (counted as sent, not
 //!    as a timeout), write the report. A refused board is sent nothing more.
+//!
+//! **E-stop.** SIGUSR1 (`proprio stop`, or `kill -USR1`) latches an emergency stop: from the
+//! next state frame on, every reply is the disarming zero command, whatever the command source
+//! publishes, until the gateway exits; the report's `estop_at_board_s` says from when. The
+//! handler is installed before the bus node exists, so a gateway `proprio stop` can find can
+//! never be killed by the signal.
 
 use crate::config::GatewayConfig;
 use crate::link::{Inbound, Limits, Link, Reply};
@@ -67,6 +73,10 @@ struct Ports {
     commands: Subscriber<Command>,
     health: Publisher<LinkHealth>,
     latest: Option<Command>,
+    /// Set by SIGUSR1: answer every state with the disarming command from now on.
+    estop: Arc<AtomicBool>,
+    /// Board time of the first state answered under the e-stop, µs.
+    estop_at_us: Option<u64>,
 }
 
 /// Runs the gateway until a signal or `--seconds`.
@@ -77,6 +87,9 @@ pub fn run(args: &GatewayArgs) -> anyhow::Result<()> {
         signal_hook::flag::register(sig, Arc::clone(&stop))
             .context("cannot install signal handler")?;
     }
+    let estop = Arc::new(AtomicBool::new(false));
+    signal_hook::flag::register(signal_hook::consts::SIGUSR1, Arc::clone(&estop))
+        .context("cannot install the e-stop (SIGUSR1) handler")?;
     let robot: RobotConfig = proprio_config::load(&args.robot)?;
     let mut cfg: GatewayConfig = proprio_config::load(&args.config)?;
     if let Some(port) = &args.port {
@@ -110,6 +123,8 @@ pub fn run(args: &GatewayArgs) -> anyhow::Result<()> {
         commands: bus.subscriber::<Command>(Topic::Command)?,
         health: bus.publisher::<LinkHealth>(Topic::Link)?,
         latest: None,
+        estop,
+        estop_at_us: None,
     };
     let until = args.seconds.map(|s| Instant::now() + Duration::from_secs_f64(s));
     let stopping = || stop.load(Ordering::Relaxed) || until.is_some_and(|t| Instant::now() >= t);
@@ -173,7 +188,9 @@ pub fn run(args: &GatewayArgs) -> anyhow::Result<()> {
         "gateway stopped"
     );
     if let Some(path) = &args.report {
-        let report = GatewayReport::new(&health, before_hello, unexpected, link.bytes_discarded());
+        let mut report =
+            GatewayReport::new(&health, before_hello, unexpected, link.bytes_discarded());
+        report.estop_at_board_s = ports.estop_at_us.map(|us| us as f64 * 1e-6);
         std::fs::write(path, serde_json::to_string_pretty(&report)?)
             .with_context(|| format!("cannot write the report {}", path.display()))?;
     }
@@ -279,6 +296,30 @@ fn serve(
                                 failure = Some(Err(e.into()));
                                 return;
                             }
+                        }
+                        if ports.estop.load(Ordering::Relaxed) {
+                            let len = match link.disarm_frame(&mut out) {
+                                Ok(n) => n,
+                                Err(e) => {
+                                    failure =
+                                        Some(Err(anyhow!("cannot encode a command frame: {e}")));
+                                    return;
+                                }
+                            };
+                            if let Err(e) = port.write_all(&out[..len]) {
+                                failure = Some(Ok(Ended::PortLost(e)));
+                                return;
+                            }
+                            link.written(Some(state.received_ns), monotonic_ns());
+                            if ports.estop_at_us.is_none() {
+                                ports.estop_at_us = Some(state.board_time_us);
+                                error!(
+                                    board_time_us = state.board_time_us,
+                                    "E-STOP (SIGUSR1): drivers disarmed, zero PWM; commands are \
+                                     ignored until the gateway restarts"
+                                );
+                            }
+                            return;
                         }
                         let (len, why) =
                             match link.reply(ports.latest.as_ref(), monotonic_ns(), &mut out) {

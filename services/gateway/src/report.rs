@@ -42,6 +42,9 @@ pub struct GatewayReport {
     pub round_trip_us: LatencyStats,
     /// State frame in → command frame out, µs.
     pub frame_in_to_out_us: LatencyStats,
+    /// Board time of the first state answered under an e-stop (SIGUSR1), s; absent without one.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub estop_at_board_s: Option<f64>,
 }
 
 impl GatewayReport {
@@ -64,6 +67,7 @@ impl GatewayReport {
             board_status: h.board_status,
             round_trip_us: h.round_trip_us,
             frame_in_to_out_us: h.frame_in_to_out_us,
+            estop_at_board_s: None,
         }
     }
 }

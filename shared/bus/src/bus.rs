@@ -323,6 +323,39 @@ pub fn nodes_under(prefix: &str) -> Result<Vec<LiveNode>, BusError> {
     Ok(found)
 }
 
+/// A live process's node under any prefix: its name, its prefix and its process id.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct PrefixedNode {
+    pub name: String,
+    pub prefix: String,
+    pub pid: i32,
+}
+
+/// The nodes of live processes named `name` (made by [`Bus::named`]) under every prefix: e.g.
+/// every running gateway, for `proprio stop`.
+pub fn live_nodes_named(name: &str) -> Result<Vec<PrefixedNode>, BusError> {
+    let config = bus_config();
+    let mut found = Vec::new();
+    Node::<ipc::Service>::list(&config, |state| {
+        if let NodeState::Alive(view) = &state {
+            if let Some(details) = view.details() {
+                if let Some((n, prefix)) = details.name().as_str().split_once('@') {
+                    if n == name {
+                        found.push(PrefixedNode {
+                            name: n.to_owned(),
+                            prefix: prefix.to_owned(),
+                            pid: details.process_id().value(),
+                        });
+                    }
+                }
+            }
+        }
+        CallbackProgression::Continue
+    })
+    .map_err(|error| BusError::NodeList { error })?;
+    Ok(found)
+}
+
 /// Process ids of the nodes iceoryx2 currently considers dead (crashed without cleanup).
 pub fn dead_node_pids() -> Result<Vec<i32>, BusError> {
     let config = bus_config();

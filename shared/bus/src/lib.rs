@@ -31,7 +31,8 @@ pub mod pubsub;
 pub mod status;
 
 pub use bus::{
-    cleanup_dead_nodes, dead_node_pids, nodes_under, qos, Bus, CleanupReport, LiveNode, Wake,
+    cleanup_dead_nodes, dead_node_pids, live_nodes_named, nodes_under, qos, Bus, CleanupReport,
+    LiveNode, PrefixedNode, Wake,
 };
 pub use clock::monotonic_ns;
 pub use error::{BusError, IceoryxError};

@@ -186,6 +186,7 @@ impl Board {
         self.events.watchdog_tripped = wd.tripped;
         self.events.watchdog_cleared = wd.cleared;
         self.events.armed = self.watchdog.armed();
+        self.counters.armed_ticks += u64::from(self.events.armed);
 
         let time_us = self.board_time_us();
         let supply_v = self.supply_v_at(time_us);

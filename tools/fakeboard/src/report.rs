@@ -59,6 +59,9 @@ pub struct BoardCounters {
     pub watchdog_trips: u64,
     /// Times a CLEAR_TIMEOUT|ARM command cleared it.
     pub watchdog_clears: u64,
+    /// Ticks run with the drivers armed (PWM applied); the rest applied zero PWM.
+    #[serde(default)]
+    pub armed_ticks: u64,
     /// Ticks the binary ran more than a tick behind their deadline (0 in lockstep).
     pub late_ticks: u64,
     /// The receive side's decoder counters (command decode errors etc.).

@@ -16,6 +16,7 @@
 //! - `proprio plot`: residuals, PD tracking error and toe force per leg from a recording.
 //! - `proprio sysid`: the leg parameters and delay identified from a free-swing recording.
 //! - `proprio doctor`: whether this computer can hold 1 kHz, each verdict with its fix.
+//! - `proprio stop`: the emergency stop — every running gateway disarms the board.
 //! - `proprio config`: the configuration directory in use, and the defaults to edit.
 //!
 //! `--config-dir DIR` (before or after the subcommand) chooses where the default paths
@@ -35,6 +36,7 @@ mod model_eval;
 mod plot_cmd;
 mod realtime;
 mod sim;
+mod stop;
 mod summary;
 mod supervise;
 mod survey_cmd;
@@ -100,6 +102,9 @@ enum Command {
     /// Check this computer for the 1 kHz loop: kernel, real-time limits, CPU governor and
     /// isolation, /dev/shm, the serial port and a timer measurement, each with its fix.
     Doctor(doctor::DoctorArgs),
+    /// Emergency stop: disarm the board now (SIGUSR1 to every running gateway, or the one of
+    /// --prefix), whatever the command source does, and wait for the board to confirm.
+    Stop(stop::StopArgs),
     /// Where the configuration is read from (`show`), and the defaults to edit (`dump DIR`).
     Config {
         #[command(subcommand)]
@@ -150,6 +155,7 @@ fn main() -> ExitCode {
         Command::Sysid(args) => sysid_cmd::run(&args),
         Command::Survey(args) => survey_cmd::run(&args),
         Command::Doctor(args) => doctor::run(&args),
+        Command::Stop(args) => stop::run(&args),
         Command::Config { command } => config_dir::run(&command, chosen),
     };
     match result {

@@ -362,6 +362,10 @@ pub struct GatewayCounters {
     pub commands_zeroed_by_timeout: u64,
     /// Board sends a state → the board reports the command computed from it applied, µs.
     pub round_trip_us: LatencyStats,
+    /// Multi-process: board time from which an e-stop (`proprio stop`, SIGUSR1 to the gateway)
+    /// held the drivers off, s; absent without one.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub estop_at_board_s: Option<f64>,
 }
 
 impl From<&LinkHealth> for GatewayCounters {
@@ -376,6 +380,7 @@ impl From<&LinkHealth> for GatewayCounters {
             commands_sent: h.commands_sent,
             commands_zeroed_by_timeout: h.commands_zeroed_by_timeout,
             round_trip_us: h.round_trip_us,
+            estop_at_board_s: None,
         }
     }
 }
@@ -393,6 +398,7 @@ impl From<&GatewayReport> for GatewayCounters {
             commands_sent: r.commands_sent,
             commands_zeroed_by_timeout: r.commands_zeroed_by_timeout,
             round_trip_us: r.round_trip_us,
+            estop_at_board_s: r.estop_at_board_s,
         }
     }
 }
@@ -494,6 +500,10 @@ pub fn human(s: &Summary) -> String {
         "  link: {} frames ok, {} CRC errors, {} malformed, {} commands zeroed by timeout",
         g.frames_ok, g.crc_errors, g.malformed, g.commands_zeroed_by_timeout
     );
+    if let Some(t) = g.estop_at_board_s {
+        let _ =
+            write!(out, "\n  E-STOP: the gateway held the drivers off from {t:.3} s (board time)");
+    }
     let pacing = s.link.board.map(|b| b.counters.host_pacing).filter(|p| p.pauses > 0);
     if let Some(p) = pacing {
         let _ = write!(
