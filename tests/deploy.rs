@@ -62,6 +62,8 @@ fn sim_runs_from_a_directory_without_configuration() {
         eprintln!("/etc/proprio/robot.toml exists here: the system directory was used, not the built-in copies");
     } else {
         assert!(stderr(&out).contains("configuration: the built-in copies"), "{}", stderr(&out));
+        // The start-up line names the scenario actually read.
+        assert!(stderr(&out).contains("<built-in>/scenarios/stairs.toml"), "{}", stderr(&out));
     }
 }
 

@@ -169,8 +169,10 @@ pub fn run(args: &SimArgs) -> anyhow::Result<()> {
         _lock: lock,
     };
     let stop = stop_on_signals()?;
+    // The file actually read (a `config/…` path resolves in the configuration directory).
+    let scenario_file = proprio_config::resolve(&args.scenario)?;
     info!(
-        scenario = %args.scenario.display(),
+        scenario = %scenario_file.display(),
         seed,
         duration_s,
         out = %plan.out.display(),
