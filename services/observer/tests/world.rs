@@ -223,6 +223,9 @@ fn drive_world(
             supply_v: out.supply_v,
             imu_orientation: [0.0, out.imu.pitch, 0.0],
             received_ns: k * 1_000_000,
+            // The motors on, as the board this loop stands in for would report: the observer
+            // takes a board that is off to apply zero PWM.
+            board_status: proprio_wire::Status::ARMED.0,
             ..State::default()
         };
         let cmd = ctl.step(&state, state.received_ns);
