@@ -19,7 +19,6 @@ const LEAD_M: f64 = 0.2;
 /// The felt profile of `t`: floor, then per step its riser (vertical) and tread (horizontal)
 /// where both its riser and the heights either side are known; a gap where they are not.
 pub(crate) fn felt(t: &TerrainEstimate) -> Profile {
-    let known = |v: f64| v.is_finite().then_some(v);
     let steps = t.steps as usize;
     let riser = |k: usize| t.step(k).and_then(|s| s.0);
     let tread = |k: usize| if k == 0 { Some(0.0) } else { t.step(k).and_then(|s| s.1) };
@@ -39,13 +38,10 @@ pub(crate) fn felt(t: &TerrainEstimate) -> Profile {
             }
         }
     }
-    // The last tread runs on to the next riser if known, else a little.
-    if let Some(&last_y) = y.last().filter(|v| v.is_finite()) {
-        let end = riser(steps + 1).or_else(|| known(x[x.len() - 1] + LEAD_M));
-        if let Some(end) = end {
-            x.push(end);
-            y.push(last_y);
-        }
+    // The last known tread runs on a little (no riser beyond the known steps is known).
+    if let (Some(&last_x), Some(&last_y)) = (x.last(), y.last().filter(|v| v.is_finite())) {
+        x.push(last_x + LEAD_M);
+        y.push(last_y);
     }
     (x, y)
 }
