@@ -173,6 +173,12 @@ impl Bound {
         true
     }
 
+    /// Whether the bounding pair's swing ended within the cycle before bound time `t` (the
+    /// first 2 ms of the extension: one check whatever the cycle's jitter).
+    pub fn swing_ended(&self, t: f64) -> bool {
+        (self.timeline.extend..self.timeline.extend + 2e-3).contains(&t)
+    }
+
     /// Expected flight of `leg` at `t`, and the touchdown it expects (bound time).
     pub fn expectation(&self, leg: Leg, t: f64) -> (bool, Option<f64>) {
         if !self.pair.contains(leg) {

@@ -57,11 +57,19 @@ pub enum ChangeReason {
     /// The exit distance is trotted: done.
     #[serde(rename = "exit distance trotted")]
     ExitDistanceTrotted,
+    /// Front bounds started by a riser contact landed back on the tread they left
+    /// `climb_attempts` times in a row: the riser is out of reach.
+    #[serde(rename = "riser out of reach")]
+    RiserOutOfReach,
+    /// The front pair got up, but the step felt higher than `max_rise`: the rear pair would
+    /// not follow.
+    #[serde(rename = "rise above the reach")]
+    RiseAboveReach,
 }
 
 impl ChangeReason {
     /// Every reason.
-    pub const ALL: [ChangeReason; 9] = [
+    pub const ALL: [ChangeReason; 11] = [
         ChangeReason::Stood,
         ChangeReason::StairContact,
         ChangeReason::Obstacle,
@@ -71,6 +79,8 @@ impl ChangeReason {
         ChangeReason::NoRiserAhead,
         ChangeReason::TreadTrotTime,
         ChangeReason::ExitDistanceTrotted,
+        ChangeReason::RiserOutOfReach,
+        ChangeReason::RiseAboveReach,
     ];
 
     /// The reason in words, as traced and written.
@@ -85,6 +95,8 @@ impl ChangeReason {
             ChangeReason::NoRiserAhead => "no riser ahead and the pitch level",
             ChangeReason::TreadTrotTime => "tread trot time",
             ChangeReason::ExitDistanceTrotted => "exit distance trotted",
+            ChangeReason::RiserOutOfReach => "riser out of reach",
+            ChangeReason::RiseAboveReach => "rise above the reach",
         }
     }
 }
@@ -160,6 +172,10 @@ pub struct Behavior {
     bounds_done: u32,
     /// Bounds of the front and the rear pair so far.
     front_bounds: u32,
+    /// Front bounds for a riser contact in a row that climbed nothing, and whether the bound
+    /// under way is one.
+    failed_climbs: u32,
+    climbing_bound: bool,
     rear_bounds: u32,
     pending: Option<ModeChange>,
     footing: Footing,
@@ -214,6 +230,8 @@ impl Behavior {
             armed_seen: false,
             bounds_done: 0,
             front_bounds: 0,
+            failed_climbs: 0,
+            climbing_bound: false,
             rear_bounds: 0,
             pending: None,
             footing: Footing::new(gait.climb.footing),
@@ -403,6 +421,25 @@ impl Behavior {
                     }
                 }
             }
+            // A riser above the swing: at the swing's end both front toes are still short of
+            // its face (held by it) — extending them there would push the body over its rear
+            // toes. Given up before the extension: standing in front of the riser. Judged at
+            // the first riser only, where the odometry since the riser contact is a second
+            // old: there, held toes stood within 5 mm of the face and those of every bound
+            // that climbed at least 18 mm past it (docs/climb.md §Refusal); higher up the
+            // odometry's drift is centimetres.
+            Mode::BoundFront
+                if self.terrain.standing_on()[0] == 0
+                    && self.bound.is_some_and(|b| b.swing_ended(gait_t))
+                    && [0, 1].into_iter().all(|l| {
+                        self.terrain
+                            .past_next_riser(l, toes[l], pitch)
+                            .is_some_and(|past| past < c.over_riser_min)
+                    }) =>
+            {
+                self.end_bound();
+                self.change(t, Mode::Refused, ChangeReason::RiserOutOfReach, None);
+            }
             Mode::BoundFront | Mode::BoundRear | Mode::Recover => {
                 let Some(mut bound) = self.bound else { return };
                 if let Some((DetectionKind::Obstacle, leg)) = det {
@@ -417,11 +454,25 @@ impl Behavior {
                     }
                 }
                 if bound.done(gait_t) {
-                    self.terrain.landed(bound.pair == Pair::Front, toes, &self.load, pitch);
+                    let before = self.terrain.standing_on()[0];
+                    let on =
+                        self.terrain.landed(bound.pair == Pair::Front, toes, &self.load, pitch);
                     match bound.pair {
                         Pair::Front => {
                             self.end_bound();
-                            self.change(t, Mode::TreadTrot, ChangeReason::FrontPairUp, None);
+                            if on > before {
+                                self.failed_climbs = 0;
+                            } else if self.climbing_bound {
+                                self.failed_climbs += 1;
+                            }
+                            let rise = self.terrain.estimate(on).and_then(|e| e.rise);
+                            if self.failed_climbs >= c.climb_attempts {
+                                self.change(t, Mode::Refused, ChangeReason::RiserOutOfReach, None);
+                            } else if on > before && rise.is_some_and(|r| r > c.max_rise) {
+                                self.change(t, Mode::Refused, ChangeReason::RiseAboveReach, None);
+                            } else {
+                                self.change(t, Mode::TreadTrot, ChangeReason::FrontPairUp, None);
+                            }
                         }
                         Pair::Rear => {
                             self.bounds_done += 1;
@@ -555,6 +606,7 @@ impl Behavior {
             Pair::Rear => self.rear_bounds += 1,
         }
         self.confirmations = [(0, f64::NEG_INFINITY); 2];
+        self.climbing_bound = reason == ChangeReason::StairContact;
         self.change(t, mode, reason, leg);
     }
 
@@ -578,6 +630,10 @@ impl Behavior {
             let toe = trot.toe_at_phase(phase);
             let toe = if gait == GaitId::GroundTrot { leg_to_level(toe, pitch) } else { toe };
             let mut target = LegTarget::at(toe, trot.gains());
+            if self.mode == Mode::Trot {
+                let reach = self.climb.approach_reach;
+                target.toe.x += if l < 2 { reach } else { -reach };
+            }
             if gait == GaitId::TreadTrot {
                 target.toe.y -= self.deeper(leg) + self.footing.extra(leg);
                 // The elevator reflex: the swing goes higher (the toe's length is kept within
@@ -589,10 +645,16 @@ impl Behavior {
                 let s = t / (self.climb.tread_trot_blend_ms * 1e-3).max(1e-3);
                 target.toe = crate::legs::blend(self.bound_end[l], target.toe, s);
             }
+            // Only the swing is placed: a standing toe held off the edge pushes the body back.
+            let least = self.terrain.nosing_limit(l, pitch, self.climb.nosing_margin);
+            let placing = self.climb.nosing_margin > 0.0 && trot.in_expected_flight(phase);
+            if let (Some(least), true) = (least, placing) {
+                target.toe.x = target.toe.x.max(least);
+            }
             target
         };
         match self.mode {
-            Mode::Stand | Mode::Done => {
+            Mode::Stand | Mode::Done | Mode::Refused => {
                 status.gait = GaitId::None.code();
                 stand
             }

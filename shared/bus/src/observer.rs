@@ -12,7 +12,7 @@ use iceoryx2::prelude::ZeroCopySend;
 
 /// The behavior's state machine (paper III), as carried in [`BehaviorStatus::mode`]. Its JSON
 /// form (reports, `summary.json`) is the snake-case name: `"stand"`, `"trot"`,
-/// `"bound_front"`, `"bound_rear"`, `"recover"`, `"tread_trot"`, `"exit"`, `"done"`.
+/// `"bound_front"`, `"bound_rear"`, `"recover"`, `"tread_trot"`, `"exit"`, `"done"`, `"refused"`.
 #[repr(u8)]
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -33,6 +33,9 @@ pub enum Mode {
     Exit = 6,
     /// Finished, standing at the top.
     Done = 7,
+    /// Standing in front of a step it cannot climb (a riser the front bound could not get
+    /// onto, or one felt higher than the legs reach), not trying again.
+    Refused = 8,
 }
 
 impl Mode {
@@ -47,6 +50,7 @@ impl Mode {
             5 => Mode::TreadTrot,
             6 => Mode::Exit,
             7 => Mode::Done,
+            8 => Mode::Refused,
             _ => return None,
         })
     }
@@ -66,7 +70,13 @@ impl Mode {
             Mode::TreadTrot => "tread_trot",
             Mode::Exit => "exit",
             Mode::Done => "done",
+            Mode::Refused => "refused",
         }
+    }
+
+    /// A mode the behavior never leaves: a run or a case ends when it reports one.
+    pub const fn is_final(self) -> bool {
+        matches!(self, Mode::Done | Mode::Refused)
     }
 }
 

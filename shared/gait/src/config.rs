@@ -217,6 +217,11 @@ impl Validate for ClimbConfig {
         c.within("climb.posture_max", self.posture_max, 0.0, 0.1);
         c.within("climb.posture_tau_ms", self.posture_tau_ms, 1.0, 10_000.0);
         c.within("climb.rear_deeper", self.rear_deeper, 0.0, 0.1);
+        c.within("climb.approach_reach", self.approach_reach, 0.0, 0.1);
+        c.within("climb.nosing_margin", self.nosing_margin, 0.0, 0.2);
+        c.within("climb.max_rise", self.max_rise, 0.01, 1.0);
+        c.within("climb.climb_attempts", f64::from(self.climb_attempts), 1.0, 100.0);
+        c.within("climb.over_riser_min", self.over_riser_min, -0.1, 0.1);
         c.within("climb.riser_behind_max", self.riser_behind_max, 0.0, 0.3);
         c.within("climb.elevator_lift", self.elevator_lift, 0.0, 0.2);
         c.within("climb.elevator_ms", self.elevator_ms, 0.0, 10_000.0);
@@ -318,6 +323,27 @@ pub struct ClimbConfig {
     /// Stair detections of one pair, each within 1.5 tread-trot periods of the last, that
     /// make a riser contact in the tread trot (a tread met early looks like one once).
     pub tread_confirmations: u32,
+    /// The ground trot towards the stairs carries the front toes' triangle this far ahead of
+    /// their hips and the rear toes' this far behind (level frame, m; the diagonal pairs'
+    /// support stays under the body's centre), so that a swinging front toe meets a riser
+    /// before the body's front, which overhangs the front hips, does.
+    pub approach_reach: f64,
+    /// On a tread, a toe is kept at least this far ahead of the tread's nosing as felt (the
+    /// riser contact that found it, by leg odometry; m): the tread trot's triangle, centred on
+    /// a hip that stands near the nosing after a bound, would otherwise set it down over the
+    /// edge. Only the swing is placed so (a standing toe held off the edge pushes the body
+    /// back, the odometry following it); 0 turns the placement off.
+    pub nosing_margin: f64,
+    /// The highest step the climb goes on with, m: a front landing that felt a higher rise
+    /// ends the climb standing (mode `refused`), the rear pair not following.
+    pub max_rise: f64,
+    /// Front bounds for a riser contact that in a row land back on the tread they left before
+    /// the climb stands and refuses the riser (mode `refused`).
+    pub climb_attempts: u32,
+    /// At the end of a front bound's swing, both front toes less than this past the face of
+    /// the riser they met (as felt, by leg odometry; m) were held by it: the riser is above
+    /// the swing, the bound is given up and the climb refuses it (mode `refused`).
+    pub over_riser_min: f64,
     /// The pitch limiter on the stairs: above `pitch_max_deg` the front toes stand shallower and
     /// the rear toes deeper by `posture_gain` m per rad over it, at most `posture_max` m,
     /// low-passed with `posture_tau_ms`.

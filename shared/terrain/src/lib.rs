@@ -249,6 +249,24 @@ impl Terrain {
         self.on
     }
 
+    /// The nearest a toe of `leg` may stand to the edge of the tread its pair stands on, as
+    /// the least x of the toe in the level frame at body pitch `pitch`: `margin` m ahead of that
+    /// tread's nosing (its riser's face, where the tread begins). `None` on the floor or while
+    /// the tread's riser was never felt.
+    pub fn nosing_limit(&self, leg: usize, pitch: f64, margin: f64) -> Option<f64> {
+        let k = self.on[pair(leg)];
+        let nosing = self.steps.get(k.checked_sub(1)?)?.riser_x.value()?;
+        Some(nosing + margin - self.x - self.hip(leg, pitch).x)
+    }
+
+    /// How far the toe of `leg` at `toe` (level frame) stands past the face of the riser its
+    /// pair is to climb next, as felt, m (negative: short of it). `None` while that riser was
+    /// never felt.
+    pub fn past_next_riser(&self, leg: usize, toe: Vec2, pitch: f64) -> Option<f64> {
+        let face = self.steps.get(self.on[pair(leg)])?.riser_x.value()?;
+        Some(self.toe_x(leg, toe, pitch) - face)
+    }
+
     /// Riser contacts and landings taken in so far: it changes exactly when an estimate does.
     pub fn measurements(&self) -> u64 {
         self.measurements
@@ -362,6 +380,15 @@ mod tests {
         assert_eq!(t.landed(true, &toes, &[0.0; 4], pitch), 1);
         assert_eq!(t.landed(false, &toes, &[20.0; 4], pitch), 0);
         assert_eq!(t.standing_on(), [1, 0]);
+        // The front toes stand on tread 1: at least 3 cm past its nosing; the rear on the floor.
+        let limit = t.nosing_limit(0, pitch, 0.03).unwrap();
+        assert!((t.toe_x(0, Vec2::new(limit, 0.0), pitch) - riser - 0.03).abs() < 1e-9);
+        assert_eq!(t.nosing_limit(2, pitch, 0.03), None);
+        // The rear pair's next riser is step 1's: a rear toe 0.02 past its face.
+        let past = t.past_next_riser(2, Vec2::new(riser + 0.02 - t.body_x() + hip_x, 0.0), 0.0);
+        assert!((past.unwrap() - 0.02).abs() < 1e-9, "{past:?}");
+        // Step 2's riser is not felt yet.
+        assert_eq!(t.past_next_riser(0, Vec2::new(0.0, 0.0), 0.0), None);
         // A riser and a tread taken; the landings that climbed nothing are no measurement.
         assert_eq!((t.measurements(), t.known_steps()), (2, 1));
         // The next riser 0.26 further gives the first step's run.

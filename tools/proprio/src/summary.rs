@@ -155,6 +155,9 @@ pub enum EndedBy {
     Duration,
     /// The behavior reported mode `done`.
     Done,
+    /// The behavior reported mode `refused`: it stands in front of a step it cannot climb
+    /// (the summary's mode changes say why, its terrain what it felt).
+    Refused,
     /// The truth says the robot fell.
     Fell,
     /// Ctrl-C; the summary then covers the run so far.
@@ -169,6 +172,7 @@ impl EndedBy {
         match self {
             EndedBy::Duration => "duration",
             EndedBy::Done => "done",
+            EndedBy::Refused => "refused",
             EndedBy::Fell => "fell",
             EndedBy::Interrupted => "interrupted",
             EndedBy::Failed => "failed",
@@ -605,6 +609,7 @@ mod tests {
         for (e, text) in [
             (EndedBy::Duration, "duration"),
             (EndedBy::Done, "done"),
+            (EndedBy::Refused, "refused"),
             (EndedBy::Fell, "fell"),
             (EndedBy::Interrupted, "interrupted"),
             (EndedBy::Failed, "failed"),

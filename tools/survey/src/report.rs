@@ -21,6 +21,7 @@ pub struct Cell {
     pub cases: u32,
     pub reached_top: u32,
     pub fell: u32,
+    pub refused: u32,
     pub stuck: u32,
 }
 
@@ -98,8 +99,10 @@ pub struct Totals {
     /// Stair cases that reached the top, per obstacle condition.
     pub reached_top: BTreeMap<String, Ratio>,
     pub cells: Vec<Cell>,
-    /// Stair-case falls by cause, and the stair cases stuck at the end of their duration.
+    /// Stair-case falls by cause, the stair cases that refused a step, and those stuck at the
+    /// end of their duration.
     pub falls: BTreeMap<String, u32>,
+    pub refused: u32,
     pub stuck: u32,
     /// Flat cases, their false stair detections and falls.
     pub flat_cases: u32,
@@ -178,12 +181,14 @@ impl Totals {
                 cases: 0,
                 reached_top: 0,
                 fell: 0,
+                refused: 0,
                 stuck: 0,
             });
             c.cases += 1;
             match r.outcome {
                 Outcome::ReachedTop => c.reached_top += 1,
                 Outcome::Fell => c.fell += 1,
+                Outcome::Refused => c.refused += 1,
                 _ => c.stuck += 1,
             }
             if let Some(cause) = r.fall_cause {
@@ -243,6 +248,7 @@ impl Totals {
             reached_top,
             cells,
             falls,
+            refused: stairs.iter().filter(|r| r.outcome == Outcome::Refused).count() as u32,
             stuck: stairs.iter().filter(|r| r.outcome == Outcome::Stuck).count() as u32,
             flat_cases: flat.len() as u32,
             flat_false_stairs: count(&flat, DetectedAs::Stair, false),
@@ -355,6 +361,7 @@ pub fn markdown(t: &Totals, command: &str) -> String {
     for (cause, n) in &t.falls {
         let _ = writeln!(s, "| fell: {cause} | {n} |");
     }
+    let _ = writeln!(s, "| refused a step (stood in front of it) | {} |", t.refused);
     let _ = writeln!(s, "| stuck (time ran out) | {} |\n", t.stuck);
     let _ = writeln!(s, "## Detection\n");
     let _ = writeln!(s, "| | stairs | obstacles |\n|---|---|---|");
@@ -446,6 +453,7 @@ pub fn figures(t: &Totals, rows: &[&Row], dir: &Path) -> Result<(), PlotError> {
     for (cause, n) in &t.falls {
         bars = bars.bar(format!("fell: {cause}"), f64::from(*n));
     }
+    bars = bars.bar("refused", f64::from(t.refused));
     bars = bars.bar("stuck", f64::from(t.stuck));
     bars.write(dir, "failures")?;
     Ok(())

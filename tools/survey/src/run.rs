@@ -19,6 +19,10 @@ use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
+/// Simulated ms a case runs on after the behavior refused a step: a refusal that falls while
+/// standing is a fall (two seconds: a pitched body settles on its legs within one).
+pub const REFUSAL_STAND_MS: u64 = 2000;
+
 /// The configuration every case shares.
 #[derive(Debug, Clone)]
 pub struct Setup {
@@ -63,13 +67,19 @@ fn simulate(setup: &Setup, case: &Case, stop: &AtomicBool) -> Result<Option<Row>
     let mut h = Harness::new(&setup.robot, &scenario, None, setup.limits, runtime)
         .map_err(|e| format!("cannot build the lockstep harness: {e}"))?;
     let ticks = (scenario.run.duration_s * 1000.0).round() as u64;
+    let mut refused_at = None;
     for tick in 0..ticks {
         // Checked every 100 simulated ms: cheap, and Ctrl-C answered within a few ms.
         if tick % 100 == 0 && stop.load(Ordering::Relaxed) {
             return Ok(None);
         }
         h.step();
-        if h.world().fell().is_some() || h.controller().behavior().mode() == Mode::Done {
+        let mode = h.controller().behavior().mode();
+        if h.world().fell().is_some() || mode == Mode::Done {
+            break;
+        }
+        // A refusal counts once the robot has stood REFUSAL_STAND_MS in front of the step.
+        if mode == Mode::Refused && tick >= *refused_at.get_or_insert(tick) + REFUSAL_STAND_MS {
             break;
         }
     }
@@ -84,6 +94,7 @@ fn simulate(setup: &Setup, case: &Case, stop: &AtomicBool) -> Result<Option<Row>
         (Some(_), _) => Outcome::Fell,
         (None, CaseKind::Flat) => Outcome::Trotted,
         (None, CaseKind::Stairs) if climbed >= stair_count => Outcome::ReachedTop,
+        (None, CaseKind::Stairs) if rt.behavior().mode() == Mode::Refused => Outcome::Refused,
         (None, CaseKind::Stairs) => Outcome::Stuck,
     };
     Ok(Some(Row {

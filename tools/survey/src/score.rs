@@ -104,6 +104,8 @@ pub enum Outcome {
     ReachedTop,
     /// Fell (see the row's fall cause).
     Fell,
+    /// Stood in front of a step it judged out of reach, without falling (stair cases).
+    Refused,
     /// Neither by the end of the case's duration (stair cases).
     Stuck,
     /// Trotted the whole duration without falling (flat cases).
@@ -117,6 +119,7 @@ impl Outcome {
         match self {
             Self::ReachedTop => "reached top",
             Self::Fell => "fell",
+            Self::Refused => "refused",
             Self::Stuck => "stuck",
             Self::Trotted => "trotted",
             Self::Error => "error",

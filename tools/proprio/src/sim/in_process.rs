@@ -137,10 +137,12 @@ pub(super) fn run_in_process(
             ended_by = EndedBy::Fell;
             break;
         }
-        if rt.behavior().mode() == Mode::Done {
-            ended_by = EndedBy::Done;
-            break;
+        match rt.behavior().mode() {
+            Mode::Done => ended_by = EndedBy::Done,
+            Mode::Refused => ended_by = EndedBy::Refused,
+            _ => continue,
         }
+        break;
     }
     let stats = rec.finish()?;
     log_recording(&plan.out.join("recording.mcap"), &stats);

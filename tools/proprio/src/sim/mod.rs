@@ -26,7 +26,7 @@
 //!    iceoryx2 ports are not `Send`): subscribes to `state`, `command`, `residuals`,
 //!    `behavior` and `link` and pushes every sample into a `Recorder` in `Overflow::Drop` mode
 //!    (never slowing the services), each detection when the residuals' count grows; it raises
-//!    the *done* flag when the behavior reports `Mode::Done`. After the children stopped it
+//!    the *done* flag when the behavior reports `Mode::Done` (*refused* for `Mode::Refused`). After the children stopped it
 //!    adds the truth log and finishes the file;
 //! 4. **supervision** (main thread, every 20 ms): reap the children. The run ends when the
 //!    board exits 0 (its `--seconds` of board time — the scenario's `[run] duration_s` or

@@ -323,6 +323,9 @@ fn supervise(kids: &mut [Service], ctx: &Watch, restarts: &mut Restarts) -> anyh
         if ctx.flags.done.load(Ordering::Relaxed) {
             return Ok(Ended::Run(EndedBy::Done));
         }
+        if ctx.flags.refused.load(Ordering::Relaxed) {
+            return Ok(Ended::Run(EndedBy::Refused));
+        }
         if let Some(w) = ctx.link.as_ref().filter(|_| !linked) {
             if started.elapsed() >= w.timeout * (warnings + 1) {
                 if w.fail {

@@ -1,6 +1,6 @@
 //! The recorder thread of a multi-process run (`proprio-sim-recorder`): every topic of the
 //! run's prefix into `DIR/recording.mcap`, the *done* flag for the supervisor when the behavior
-//! reports [`Mode::Done`], and the truth log's events once the board has stopped; and the
+//! reports [`Mode::Done`] (or [`Mode::Refused`]), and the truth log's events once the board has stopped; and the
 //! truth log itself, read as typed [`TruthEvent`] lines.
 
 use anyhow::Context;
@@ -20,6 +20,8 @@ use tracing::{info, warn};
 pub(super) struct Flags {
     /// The behavior reported `Done`.
     pub done: AtomicBool,
+    /// The behavior reported `Refused`.
+    pub refused: AtomicBool,
     /// The run is over: the recorder stops reading the bus.
     pub quit: AtomicBool,
     /// The board's time in the newest state the recorder read, µs (0 before any): when a
@@ -64,8 +66,10 @@ pub(super) fn record(
         })?;
         statuses.drain(|b| {
             rec.behavior(board_ns, &b);
-            if b.mode() == Some(Mode::Done) {
-                flags.done.store(true, Ordering::Relaxed);
+            match b.mode() {
+                Some(Mode::Done) => flags.done.store(true, Ordering::Relaxed),
+                Some(Mode::Refused) => flags.refused.store(true, Ordering::Relaxed),
+                _ => {}
             }
         })?;
         links.drain(|l| {
