@@ -35,7 +35,7 @@ pub use contact::ContactParams;
 pub use imu::ImuReading;
 pub use scenario::{
     LinkSpec, ObstacleSpec, PowerSpec, RunSpec, Scenario, SensorSpec, Side, StairsSpec, StartSpec,
-    TaskKind, TaskSpec, TruthSpec, WorldSpec,
+    TaskKind, TaskSpec, TruthSpec, WiringSpec, WorldSpec,
 };
 pub use terrain::{ContactKind, ParseContactError, Terrain};
 pub use truth::{Event, Fall, FallReason, TickEvents, TruthEvent};

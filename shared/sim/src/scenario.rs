@@ -1,7 +1,8 @@
 //! Scenario files (`config/scenarios/*.toml`, docs/scenarios.md): the world
 //! (stairs, obstacles, friction, a held body), where the robot starts, the truth parameters of
 //! the simulated robot (docs/model.md §Simulated world: truth may differ from the observer's
-//! nominal model), sensor quality, the supply, link faults for the simulated board, and the run.
+//! nominal model), sensor quality, the supply, link faults and mis-wirings for the simulated
+//! board, and the run.
 //!
 //! Parsed with unknown keys refused (`deny_unknown_fields`) and range-checked through
 //! `proprio_config`'s [`Check`], so a bad file names the key, the value and the allowed range.
@@ -30,6 +31,7 @@ pub struct Scenario {
     pub sensors: SensorSpec,
     pub power: PowerSpec,
     pub link: LinkSpec,
+    pub wiring: WiringSpec,
     pub run: RunSpec,
     pub task: TaskSpec,
 }
@@ -311,6 +313,70 @@ impl LinkSpec {
     }
 }
 
+/// Board channels (and motors) of the wiring table.
+pub const WIRING_CHANNELS: u32 = 8;
+
+/// `[wiring]`: the simulated board wired otherwise than robot.toml's `[[motor_map]]` says
+/// (parsed here, applied by the board between the wire and the physics): what
+/// `proprio calibrate` must catch before a PD loop drives the motors. All default to none (the
+/// board is wired as the map says). Channels are board channels, 0 to 7.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct WiringSpec {
+    /// Channels whose motor leads are reversed: the PWM sent on the channel turns its motor
+    /// the other way (its encoder reads as the map says).
+    pub flipped: Vec<u32>,
+    /// Two channels whose motor leads are exchanged: the PWM sent on one drives the other's
+    /// motor (the encoders stay on their own channels). Empty or two different channels.
+    pub swapped: Vec<u32>,
+    /// Channels whose motor gets no current (a loose lead): PWM on it moves nothing.
+    pub disconnected: Vec<u32>,
+    /// Per channel, how far (rad) the encoder's zero is from robot.toml's `offset`: added to
+    /// that channel's reading. Empty (none) or 8 values, each -π to π.
+    pub encoder_offset: Vec<f64>,
+}
+
+impl WiringSpec {
+    /// Whether the board is wired as the map says.
+    pub fn is_nominal(&self) -> bool {
+        self.flipped.is_empty()
+            && self.swapped.is_empty()
+            && self.disconnected.is_empty()
+            && self.encoder_offset.iter().all(|&x| x == 0.0)
+    }
+
+    fn validate(&self, c: &mut Check) {
+        for (key, list) in [
+            ("wiring.flipped", &self.flipped),
+            ("wiring.swapped", &self.swapped),
+            ("wiring.disconnected", &self.disconnected),
+        ] {
+            for (k, &ch) in list.iter().enumerate() {
+                if ch >= WIRING_CHANNELS {
+                    c.fail(&format!("{key}[{k}]"), ch, "a board channel, 0 to 7");
+                } else if list[..k].contains(&ch) {
+                    c.fail(&format!("{key}[{k}]"), ch, "each channel once");
+                }
+            }
+        }
+        if !(self.swapped.is_empty() || self.swapped.len() == 2) {
+            c.fail(
+                "wiring.swapped",
+                format!("{} channels", self.swapped.len()),
+                "none, or two different channels",
+            );
+        }
+        let n = self.encoder_offset.len();
+        if n != 0 && n != WIRING_CHANNELS as usize {
+            c.fail("wiring.encoder_offset", format!("{n} values"), "none, or 8 (one per channel)");
+        }
+        for (k, &x) in self.encoder_offset.iter().enumerate() {
+            let pi = std::f64::consts::PI;
+            c.within(&format!("wiring.encoder_offset[{k}]"), x, -pi, pi);
+        }
+    }
+}
+
 /// `[run]`: how long and with which seed.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -460,6 +526,8 @@ impl Validate for Scenario {
             c.fail("link.stall_ms", l.stall_ms, "0 to 3600000 ms");
         }
 
+        self.wiring.validate(c);
+
         if !(self.run.duration_s.is_finite()
             && self.run.duration_s > 0.0
             && self.run.duration_s <= 86_400.0)
@@ -488,6 +556,40 @@ mod tests {
 
     fn parse(text: &str) -> Result<Scenario, ConfigError> {
         Scenario::parse(Path::new("t.toml"), text)
+    }
+
+    #[test]
+    fn wiring_defaults_to_the_map_and_parses() {
+        assert!(parse("").unwrap().wiring.is_nominal());
+        let s = parse(
+            "[wiring]\nflipped = [2]\nswapped = [4, 5]\ndisconnected = [7]\n\
+             encoder_offset = [0, 0, 0, 0.3, 0, 0, 0, 0]\n",
+        )
+        .unwrap();
+        assert_eq!(s.wiring.flipped, vec![2]);
+        assert_eq!(s.wiring.swapped, vec![4, 5]);
+        assert_eq!(s.wiring.disconnected, vec![7]);
+        assert_eq!(s.wiring.encoder_offset[3], 0.3);
+        assert!(!s.wiring.is_nominal());
+    }
+
+    #[test]
+    fn wiring_errors_name_the_key() {
+        let e = parse("[wiring]\nreversed = [1]\n").unwrap_err().to_string();
+        assert!(e.contains("reversed"), "{e}");
+        let e = parse("[wiring]\nflipped = [8]\n").unwrap_err().to_string();
+        assert!(e.contains("wiring.flipped[0]") && e.contains("0 to 7"), "{e}");
+        let e = parse("[wiring]\nflipped = [1, 1]\n").unwrap_err().to_string();
+        assert!(e.contains("wiring.flipped[1]") && e.contains("each channel once"), "{e}");
+        let e = parse("[wiring]\nswapped = [3]\n").unwrap_err().to_string();
+        assert!(e.contains("wiring.swapped") && e.contains("two different"), "{e}");
+        let e = parse("[wiring]\nswapped = [3, 3]\n").unwrap_err().to_string();
+        assert!(e.contains("wiring.swapped[1]"), "{e}");
+        let e = parse("[wiring]\nencoder_offset = [0.1]\n").unwrap_err().to_string();
+        assert!(e.contains("wiring.encoder_offset") && e.contains("8"), "{e}");
+        let e =
+            parse("[wiring]\nencoder_offset = [0, 0, 0, 4, 0, 0, 0, 0]\n").unwrap_err().to_string();
+        assert!(e.contains("wiring.encoder_offset[3]"), "{e}");
     }
 
     #[test]

@@ -22,6 +22,7 @@ use crate::physics::{Legs, Physics};
 use crate::report::{BoardCounters, LinkCounters, Report, SentFrame, TruthParams, WorldRecord};
 use crate::sensors::Sensors;
 use crate::watchdog::Watchdog;
+use crate::wiring::Wiring;
 use proprio_sim::rng::Rng;
 
 /// One tick of board time, µs.
@@ -80,6 +81,8 @@ pub struct Tick<'a> {
 #[derive(Debug, Clone)]
 pub struct Board {
     map: HardwareMap,
+    /// How the channels are actually wired (the map's way unless a scenario says otherwise).
+    wiring: Wiring,
     physics: Physics,
     sensors: Sensors,
     faults: Faults,
@@ -134,14 +137,17 @@ impl Board {
                 (Physics::World(Box::new(world)), truth, scenario.truth_delay_s(robot) * 1e3)
             }
         };
+        let wiring = Wiring::from_spec(&config.wiring)?;
         let hello =
             Hello { version: config.protocol_version, ..Hello::new(Role::Board, config.board_id) };
         Ok(Self {
             map,
+            wiring,
             physics,
             sensors: Sensors::new(
                 config.sensors,
                 map,
+                wiring,
                 truth.g,
                 Rng::new(config.seed, SENSOR_STREAM),
             ),
@@ -215,8 +221,10 @@ impl Board {
             Inbound::Frame { frame: Frame::Command(cmd), seq } => {
                 self.counters.commands_ok += 1;
                 self.watchdog.command(cmd.flags);
-                // The board speaks raw channels; the legs are simulated in model order.
-                let model = self.map.pwm_to_model(&cmd.duty());
+                // The board speaks raw channels; the legs are simulated in model order. The
+                // wiring sits between: what reaches a channel's motor may be another
+                // channel's duty cycle, inverted or nothing.
+                let model = self.map.pwm_to_model(&self.wiring.pwm(&cmd.duty()));
                 self.command_pwm = model.map(|x| clamp_pwm(x, 1.0));
                 self.last_command_seq = seq;
             }

@@ -10,7 +10,7 @@ use proprio_model::Vec2;
 
 use crate::faults::{FaultConfig, Stall};
 use crate::sensors::SensorConfig;
-use proprio_sim::Scenario;
+use proprio_sim::{Scenario, WiringSpec};
 
 /// A board setting outside its allowed range, or truth the model cannot simulate.
 #[derive(Debug, Clone, PartialEq)]
@@ -175,6 +175,8 @@ pub struct BoardConfig {
     pub initial_pose: InitialPose,
     pub sensors: SensorConfig,
     pub faults: FaultConfig,
+    /// Mis-wirings between the wire and the physics ([`crate::wiring`]); none by default.
+    pub wiring: WiringSpec,
     /// The world to simulate instead of free-air legs: body, terrain, contacts, IMU
     /// (`proprio-sim`). Its truth, delay, supply and start pose then come from the scenario.
     pub world: Option<Scenario>,
@@ -182,7 +184,7 @@ pub struct BoardConfig {
 
 impl BoardConfig {
     /// The board of a scenario: its world, and its `[sensors]` (encoders), `[power]`,
-    /// `[truth]` delay, `[link]` faults and `[run]` seed.
+    /// `[truth]` delay, `[link]` faults, `[wiring]` and `[run]` seed.
     pub fn for_scenario(scenario: &Scenario) -> Self {
         let l = scenario.link;
         Self {
@@ -202,6 +204,7 @@ impl BoardConfig {
                 garbage_rate: l.garbage_rate,
                 stall: l.stall().map(|(at_ms, ms)| Stall { at_ms, ms }),
             },
+            wiring: scenario.wiring.clone(),
             world: Some(scenario.clone()),
             ..Self::default()
         }
@@ -222,6 +225,7 @@ impl Default for BoardConfig {
             initial_pose: InitialPose::STANDING,
             sensors: SensorConfig::default(),
             faults: FaultConfig::default(),
+            wiring: WiringSpec::default(),
             world: None,
         }
     }
@@ -247,6 +251,7 @@ impl BoardConfig {
         validate_truth(&self.truth)?;
         self.sensors.validate()?;
         self.faults.validate()?;
+        crate::wiring::Wiring::from_spec(&self.wiring)?;
         Ok(())
     }
 }

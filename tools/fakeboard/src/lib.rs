@@ -13,6 +13,7 @@
 //! | [`physics`]   | free-air legs, RK4 substeps, actuation delay           | eqs. 1–4, delay `d` |
 //! | [`sensors`]   | encoders (quantised, noisy), rates, supply, IMU        | frames and angles   |
 //! | [`faults`]    | corruption, drops, duplicates, garbage, stall          | —                   |
+//! | [`wiring`]    | mis-wired motors and encoders (scenario `[wiring]`)    | frames and angles   |
 //! | [`watchdog`]  | command timeout latch and arming                       | —                   |
 //! | [`pacing`]    | simulation only: the world waits for a stalled host    | —                   |
 //! | [`config`]    | board settings, truth scaling, initial pose            | Table I             |
@@ -39,6 +40,7 @@ pub mod physics;
 pub mod report;
 pub mod sensors;
 pub mod watchdog;
+pub mod wiring;
 
 pub use board::{Board, Inbound, Tick, TickEvents, MAX_FRAMES_PER_TICK, TICK_US};
 pub use config::{parse_truth, BoardConfig, BoardError, InitialPose, TruthScale, TRUTH_KEYS};
@@ -48,3 +50,4 @@ pub use report::{
     BoardCounters, LinkCounters, Report, RxCounters, SentFrame, SentLog, TruthParams, WorldRecord,
 };
 pub use sensors::SensorConfig;
+pub use wiring::Wiring;

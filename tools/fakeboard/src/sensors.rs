@@ -3,6 +3,7 @@
 //!
 //! Positions: true model angle plus Gaussian noise, mapped model → raw with
 //! [`HardwareMap::to_raw`] (docs/model.md §Frames and angles: `raw = direction·θ + offset`), then
+//! shifted by a mis-mounted encoder's offset ([`Wiring`], a scenario's `[wiring]`), then
 //! quantised to `2π/2^bits` — in the raw frame, because the encoder counts in its own frame.
 //! Noise before quantisation models the analogue noise in front of the encoder's converter, so
 //! every reported angle is a whole number of counts (up to the wire's 1 µrad rounding).
@@ -14,6 +15,7 @@ use proprio_model::LegState;
 use proprio_wire::{State, Status};
 
 use crate::config::{out_of_range, BoardError};
+use crate::wiring::Wiring;
 use proprio_sim::rng::Rng;
 
 /// The allowed [`SensorConfig::encoder_bits`] (and `--encoder-bits`): 0 (ideal) to 24.
@@ -76,13 +78,14 @@ pub struct Sensors {
     config: SensorConfig,
     quantum: f64,
     map: HardwareMap,
+    wiring: Wiring,
     g: f64,
     rng: Rng,
 }
 
 impl Sensors {
-    pub fn new(config: SensorConfig, map: HardwareMap, g: f64, rng: Rng) -> Self {
-        Self { config, quantum: config.quantum_rad(), map, g, rng }
+    pub fn new(config: SensorConfig, map: HardwareMap, wiring: Wiring, g: f64, rng: Rng) -> Self {
+        Self { config, quantum: config.quantum_rad(), map, wiring, g, rng }
     }
 
     /// Fills the measurement fields of `out` (positions, velocities, supply, IMU) from the
@@ -97,6 +100,7 @@ impl Sensors {
             }
         }
         let (mut raw_pos, raw_vel) = self.map.to_raw(&pos, &vel);
+        self.wiring.shift_encoders(&mut raw_pos);
         if self.quantum > 0.0 {
             for p in &mut raw_pos {
                 *p = (*p / self.quantum).round() * self.quantum;

@@ -200,6 +200,7 @@ impl Args {
                     _ => None,
                 },
             },
+            wiring: Default::default(),
             world: None,
         })
     }
