@@ -17,6 +17,8 @@
 //! - `proprio sysid`: the leg parameters and delay identified from a free-swing recording.
 //! - `proprio doctor`: whether this computer can hold 1 kHz, each verdict with its fix.
 //! - `proprio stop`: the emergency stop — every running gateway disarms the board.
+//! - `proprio calibrate --port P`: motor bring-up — with the robot held in the air, a small
+//!   pulse per motor checks robot.toml's motor map (direction, which motor, zero offset).
 //! - `proprio config`: the configuration directory in use, and the defaults to edit.
 //!
 //! `--config-dir DIR` (before or after the subcommand) chooses where the default paths
@@ -27,6 +29,7 @@
 //! alone builds everything a run starts: the supervisor starts `proprio <service>` children
 //! from its own executable.
 
+mod calibrate;
 mod config_dir;
 mod doctor;
 mod experiment;
@@ -106,6 +109,10 @@ enum Command {
     /// Emergency stop: disarm the board now (SIGUSR1 to every running gateway, or the one of
     /// --prefix), whatever the command source does, and wait for the board to confirm.
     Stop(stop::StopArgs),
+    /// Motor bring-up, robot HELD IN THE AIR: a small PWM pulse per motor checks that each
+    /// turns the way robot.toml's motor map says, that it is the motor that moves, and
+    /// measures the zero offsets; refuses on a wrong motor, writes the measured map.
+    Calibrate(calibrate::CalibrateArgs),
     /// Where the configuration is read from (`show`), and the defaults to edit (`dump DIR`).
     Config {
         #[command(subcommand)]
@@ -157,6 +164,7 @@ fn main() -> ExitCode {
         Command::Survey(args) => survey_cmd::run(&args),
         Command::Doctor(args) => doctor::run(&args),
         Command::Stop(args) => stop::run(&args),
+        Command::Calibrate(args) => calibrate::run(&args),
         Command::Config { command } => config_dir::run(&command, chosen),
     };
     match result {
