@@ -8,10 +8,12 @@ mod common;
 
 use common::{config, proprio, read_line_starting, realtime_slot, Proc, TempDir};
 use proprio_config::{MotorMap, RobotConfig};
+use proprio_wire::{Decoder, Frame, Status};
 use serde_json::Value;
-use std::io::BufReader;
+use std::io::{BufRead, BufReader, Read};
 use std::path::{Path, PathBuf};
 use std::process::{ChildStdout, Output, Stdio};
+use std::time::Duration;
 
 /// The robot held in the air, every leg at rest hanging straight down (model angle zero, the
 /// rest pose calibrate assumes by default), with `wiring` appended.
@@ -32,12 +34,17 @@ struct Board {
 }
 
 fn board(scenario: &Path) -> Board {
+    board_with(scenario, &[])
+}
+
+fn board_with(scenario: &Path, extra: &[&str]) -> Board {
     let mut cmd = proprio();
     cmd.arg("fakeboard")
         .arg("--robot")
         .arg(config("robot.toml"))
         .arg("--scenario")
         .arg(scenario)
+        .args(extra)
         .stdout(Stdio::piped());
     let mut p = Proc::spawn("fakeboard", cmd);
     let (pty, rest) = read_line_starting(p.take_stdout(), "PTY ");
@@ -191,4 +198,85 @@ fn the_pulse_is_bounded_and_the_flag_named() {
         text.contains("HELD IN THE AIR") || text.contains("HOLD THE ROBOT IN THE AIR"),
         "{text}"
     );
+}
+
+/// Reads the board's state frames on `pty` (as a second host, after calibrate let go of it)
+/// and returns the status of the last of `n`.
+fn board_status_after(pty: &str, n: usize) -> Status {
+    let mut port = serialport::new(pty, 3_000_000)
+        .timeout(Duration::from_millis(100))
+        .open_native()
+        .unwrap_or_else(|e| panic!("cannot open {pty}: {e}"));
+    let mut decoder = Decoder::new();
+    let mut buf = [0u8; 512];
+    let mut statuses = Vec::new();
+    // Bounded by frames, not time: a board that stopped sending fails the read.
+    let mut empty_reads = 0;
+    while statuses.len() < n {
+        match port.read(&mut buf) {
+            Ok(k) => decoder.feed(&buf[..k], |frame, _| {
+                if let Frame::State(s) = frame {
+                    statuses.push(s.status);
+                }
+            }),
+            Err(e) if e.kind() == std::io::ErrorKind::TimedOut => {
+                empty_reads += 1;
+                assert!(empty_reads < 100, "the board sent no state frames on {pty}");
+                0
+            }
+            Err(e) => panic!("reading {pty}: {e}"),
+        };
+    }
+    statuses[n - 1]
+}
+
+/// Interrupted during a pulse, calibrate switches the drivers off as it exits. The board's
+/// watchdog is set to a minute, so that only calibrate's own frame can have disarmed it; a
+/// calibrate killed outright (SIGKILL) in the same place leaves the board armed, which shows
+/// that the check sees an armed board.
+#[test]
+fn an_interrupted_calibrate_leaves_the_board_disarmed() {
+    let dir = TempDir::new("calibrate-interrupted");
+    let _slot = realtime_slot();
+    let scenario = scenario(&dir, "");
+    for (signal, disarmed) in [(libc::SIGINT, true), (libc::SIGTERM, true), (libc::SIGKILL, false)]
+    {
+        let b = board_with(&scenario, &["--board-timeout-ms", "60000"]);
+        // Long pulses: the signal lands while channel 2 is driven (420 ms armed from its first
+        // armed command, which is written before calibrate says `pulsing channel 2`).
+        let mut cmd = proprio();
+        cmd.args(["calibrate", "--pulse-ms", "200", "--port", &b.pty])
+            .arg("--robot")
+            .arg(config("robot.toml"))
+            .arg("--gateway-config")
+            .arg(config("gateway.toml"))
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped());
+        let mut p = Proc::spawn("calibrate", cmd);
+        let stderr = p.child.stderr.take().unwrap();
+        let mut lines = BufReader::new(stderr).lines();
+        let mut seen = String::new();
+        loop {
+            let line = lines.next().unwrap_or_else(|| panic!("calibrate ended:\n{seen}")).unwrap();
+            seen.push_str(&line);
+            seen.push('\n');
+            if line.starts_with("pulsing channel 2 ") {
+                break;
+            }
+        }
+        p.signal(signal);
+        let status = p.wait(Duration::from_secs(10)).expect("calibrate did not exit");
+        let rest: Vec<String> = lines.map_while(Result::ok).collect();
+        let all = format!("{seen}{}", rest.join("\n"));
+        assert!(!status.success(), "{all}");
+        if signal != libc::SIGKILL {
+            assert!(all.contains("interrupted during the pulse of channel 2"), "{all}");
+        }
+        let board = board_status_after(&b.pty, 300);
+        assert_eq!(
+            board.contains(Status::ARMED),
+            !disarmed,
+            "signal {signal}: board status {board:?} after calibrate exited:\n{all}"
+        );
+    }
 }

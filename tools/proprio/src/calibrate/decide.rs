@@ -345,6 +345,11 @@ impl Sequencer {
         self.channel
     }
 
+    /// The channel being driven, from the start of its push to the end of its return pulse.
+    pub fn pulsing(&self) -> Option<usize> {
+        matches!(self.phase, Phase::Push | Phase::Coast | Phase::Return).then_some(self.channel)
+    }
+
     /// Takes the next board state; returns what to send, or the end of the sequence (after
     /// which the shell sends only [`Drive::OFF`]).
     pub fn step(&mut self, s: &Sample) -> Result<Drive, Finished> {

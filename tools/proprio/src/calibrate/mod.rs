@@ -156,7 +156,7 @@ pub fn run(args: &CalibrateArgs) -> anyhow::Result<()> {
         tracing::warn!(error = %e, "cannot clear the port's input buffer");
     }
     let silence = Duration::from_secs_f64(gateway.serial.silence_timeout_ms * 1e-3);
-    let finished = board.drive(Sequencer::new(settings, expected), &stop, silence)?;
+    let finished = board.drive(Sequencer::new(settings, expected), &expected, &stop, silence)?;
     board.disarm_and_confirm(&stop)?;
     drop(board);
     let outcome = match finished {
@@ -232,6 +232,7 @@ impl Board {
     fn drive(
         &mut self,
         mut seq: Sequencer,
+        expected: &[Expected; CHANNELS],
         stop: &AtomicBool,
         silence: Duration,
     ) -> anyhow::Result<Finished> {
@@ -240,6 +241,8 @@ impl Board {
         let mut last_frame = Instant::now();
         let mut buf = [0u8; 512];
         let mut command_seq = 0u64;
+        // The last channel whose pulse was announced on stderr.
+        let mut announced: Option<usize> = None;
         loop {
             if stop.load(Ordering::Relaxed) {
                 bail!(
@@ -307,6 +310,8 @@ impl Board {
                                 Drive::OFF
                             }
                         };
+                        // Announced once its first armed command is written.
+                        let announce = seq.pulsing().filter(|&c| announced != Some(c));
                         command_seq += 1;
                         let cmd = BusCommand {
                             seq: command_seq,
@@ -317,11 +322,17 @@ impl Board {
                             computed_ns: monotonic_ns(),
                         };
                         match link.answer(&s, Some(&cmd), monotonic_ns(), out) {
-                            Ok((len, _)) => {
-                                if let Err(e) = port.write_all(&out[..len]) {
+                            Ok((len, _)) => match port.write_all(&out[..len]) {
+                                Err(e) => {
                                     result = Some(Err(anyhow!("cannot write to the board: {e}")));
                                 }
-                            }
+                                Ok(()) => {
+                                    if let Some(e) = announce.and_then(|c| expected.get(c)) {
+                                        announced = Some(e.channel);
+                                        eprintln!("pulsing {}", motor_name(e));
+                                    }
+                                }
+                            },
                             Err(e) => result = Some(Err(anyhow!("cannot encode a command: {e}"))),
                         }
                     }
