@@ -192,6 +192,22 @@ fn the_pulse_is_bounded_and_the_flag_named() {
         assert!(!out.status.success(), "{e}");
         assert!(e.contains(flag) && e.contains("out of range"), "{e}");
     }
+    // A fragment that could not be written is refused before the port is opened.
+    let dir = TempDir::new("calibrate-out");
+    for out in [dir.path("no-such-dir/map.toml"), dir.0.clone()] {
+        let out = proprio()
+            .args(["calibrate", "--port", "/dev/null", "--out"])
+            .arg(&out)
+            .arg("--robot")
+            .arg(config("robot.toml"))
+            .arg("--gateway-config")
+            .arg(config("gateway.toml"))
+            .output()
+            .unwrap();
+        let e = stderr(&out);
+        assert!(!out.status.success(), "{e}");
+        assert!(e.contains("--out") && !e.contains("serial port"), "{e}");
+    }
     let help = proprio().args(["calibrate", "--help"]).output().unwrap();
     let text = String::from_utf8_lossy(&help.stdout);
     assert!(

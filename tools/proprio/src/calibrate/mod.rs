@@ -35,7 +35,7 @@ use serde::Serialize;
 use serialport::{SerialPort, TTYPort};
 use std::f64::consts::PI;
 use std::io::{ErrorKind, Read, Write};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
@@ -110,6 +110,16 @@ pub fn run(args: &CalibrateArgs) -> anyhow::Result<()> {
     let gateway: GatewayConfig = proprio_config::load(&args.gateway_config)?;
     let robot_file =
         proprio_config::dir::chosen()?.source(&args.robot)?.shown().display().to_string();
+    if let Some(out) = &args.out {
+        // Refused before anything moves, not after the pulses.
+        let dir = out.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
+        if !dir.is_dir() || out.is_dir() {
+            bail!(
+                "--out {}: not a file in an existing directory (the measured map is written there)",
+                out.display()
+            );
+        }
+    }
     let expected = expected(&robot, args.rest_theta);
     let settings = Settings::new(args.pwm, args.pulse_ms);
     // No prompt (it would stop a script or a test), but said before anything moves.
