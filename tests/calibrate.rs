@@ -296,3 +296,22 @@ fn an_interrupted_calibrate_leaves_the_board_disarmed() {
         );
     }
 }
+
+/// A port where no board answers: a clear error naming it, after the hello timeout.
+#[test]
+fn no_board_on_the_port_is_a_clear_error() {
+    let (_master, slave) = serialport::TTYPort::pair().unwrap();
+    let pty = serialport::SerialPort::name(&slave).unwrap();
+    let out = proprio()
+        .args(["calibrate", "--port", &pty])
+        .arg("--robot")
+        .arg(config("robot.toml"))
+        .arg("--gateway-config")
+        .arg(config("gateway.toml"))
+        .output()
+        .unwrap();
+    let e = stderr(&out);
+    assert!(!out.status.success(), "{e}");
+    assert!(e.contains(&format!("no hello from a motor board on {pty}")), "{e}");
+    assert!(!e.contains("pulsing"), "{e}");
+}

@@ -642,7 +642,9 @@ mod tests {
             k += 1;
             Sample { board_time_us: k * 1000, raw: [0.0; CHANNELS], armed, latched }
         };
+        assert_eq!(seq.pulsing(), None);
         while seq.step(&sample(false, true)) == Ok(Drive::OFF) {}
+        assert_eq!(seq.pulsing(), Some(0));
         assert!(seq.step(&sample(true, false)).is_ok());
         assert_eq!(
             seq.step(&sample(false, true)),
