@@ -251,3 +251,18 @@ fn sysid_and_the_experiment_refuse_bad_counts() {
     refused(&sysid, "--link-lag-ticks", &["9", "-1", "1.5"], "0 to 8");
     refused(&["experiment", "table2"], "--settle-cycles", &["0", "101", "-1", "nan"], "1 to 100");
 }
+
+#[test]
+fn calibrate_refuses_a_pulse_beyond_its_bounds() {
+    // Refused before the port (here not a serial port at all) is opened.
+    let calibrate = ["calibrate", "--port", "/dev/null"];
+    refused(
+        &calibrate,
+        "--pwm",
+        &["0", "0.009", "0.21", "1", "-0.05", "nan", "inf"],
+        "0.01 to 0.2",
+    );
+    refused(&calibrate, "--pulse-ms", &["0", "9", "201", "-1", "1.5", "1e19"], "10 to 200");
+    let pi = std::f64::consts::PI;
+    refused(&calibrate, "--rest-theta", &["4,0", "0,-3.2", "nan,0"], &format!("{} to {pi}", -pi));
+}
