@@ -4,7 +4,7 @@
 mod common;
 
 use common::{config, proprio, read_line_starting, realtime_slot, unique_prefix, Proc, TempDir};
-use proprio_bus::{Bus, Command as BusCommand, State as BusState, Topic, Wake};
+use proprio_bus::{set_leg_pair, Bus, Command as BusCommand, State as BusState, Topic, Wake};
 use proprio_config::RobotConfig;
 use proprio_model::motor::{pd, PdGains};
 use proprio_model::{inverse_kinematics, Vec2};
@@ -294,11 +294,10 @@ fn stopped_gateway_latches_the_board_watchdog_until_rearmed() {
                 let out = pd(
                     PdGains { kp: 0.9, kd: 0.01 },
                     target,
-                    Vec2::new(s.theta[2 * leg], s.theta[2 * leg + 1]),
-                    Vec2::new(s.dtheta[2 * leg], s.dtheta[2 * leg + 1]),
+                    Vec2::from(s.leg(leg).theta),
+                    Vec2::from(s.leg(leg).dtheta),
                 );
-                pwm[2 * leg] = out[0];
-                pwm[2 * leg + 1] = out[1];
+                set_leg_pair(&mut pwm, leg, out.into());
             }
             seq += 1;
             commands

@@ -6,7 +6,8 @@ mod common;
 
 use common::{proprio, TempDir};
 use proprio_bus::{
-    BehaviorStatus, Detection, DetectionKind, Residuals, State, TerrainEstimate, NUM_LEGS,
+    leg_pair, motor_index, set_leg_pair, BehaviorStatus, Detection, DetectionKind, Residuals,
+    State, TerrainEstimate, NUM_LEGS,
 };
 use proprio_recording::{Overflow, Recorder, RecorderConfig};
 use proprio_sim::{ContactKind, Event, TruthEvent};
@@ -56,7 +57,7 @@ fn record(path: &Path) -> Expected {
             let k = (leg + 1) as f64;
             let phase = TAU * 2.0 * t + leg as f64;
             for j in 0..2 {
-                let m = 2 * leg + j;
+                let m = motor_index(leg, j);
                 s.theta[m] = 1.0 + 0.3 * phase.sin() - j as f64 * 2.0;
                 b.target_theta[m] = s.theta[m] + 0.01 * k * (phase + j as f64).cos();
                 ex.tracking[leg].push((b.target_theta[m] - s.theta[m]).abs());
@@ -66,8 +67,11 @@ fn record(path: &Path) -> Expected {
             r.online_r_pos[leg] = 0.005 * k * phase.cos() + 0.01;
             r.offline_r_vel[leg] = 0.4 * k * phase.cos();
             r.online_r_vel[leg] = -0.1 * k * phase.sin();
-            r.toe_force[2 * leg] = 5.0 * k * phase.sin();
-            r.toe_force[2 * leg + 1] = -40.0 * k * (0.5 + 0.5 * phase.cos());
+            set_leg_pair(
+                &mut r.toe_force,
+                leg,
+                [5.0 * k * phase.sin(), -40.0 * k * (0.5 + 0.5 * phase.cos())],
+            );
             if r.offline_valid == 1 {
                 ex.r_pos[leg].push(r.offline_r_pos[leg]);
                 ex.r_vel[leg].push(r.offline_r_vel[leg]);
@@ -76,8 +80,8 @@ fn record(path: &Path) -> Expected {
                 ex.r_pos[leg].push(r.online_r_pos[leg]);
                 ex.r_vel[leg].push(r.online_r_vel[leg]);
             }
-            ex.force[leg].push(r.toe_force[2 * leg]);
-            ex.force[leg].push(r.toe_force[2 * leg + 1]);
+            ex.force[leg].push(leg_pair(&r.toe_force, leg)[0]);
+            ex.force[leg].push(leg_pair(&r.toe_force, leg)[1]);
         }
         // Leg 0: a stair detection at 1.0 s on /detection, a touchdown at 1.5 s seen only in
         // the residuals.

@@ -4,8 +4,8 @@ use crate::bound::{Bound, Pair};
 use crate::footing::Footing;
 use crate::legs::{leg_pwm, leg_to_level, LegTarget, Supply};
 use proprio_bus::{
-    observer::NO_TOUCHDOWN, BehaviorStatus, Command, DetectionKind, GaitId, Mode, Residuals, State,
-    TerrainEstimate, TERRAIN_STEPS,
+    leg_pair, observer::NO_TOUCHDOWN, set_leg_pair, BehaviorStatus, Command, DetectionKind, GaitId,
+    Mode, Residuals, State, TerrainEstimate, TERRAIN_STEPS,
 };
 use proprio_config::RobotConfig;
 use proprio_gait::{ClimbConfig, GaitConfig, GaitError, Leg, RampError, SpeedRamp, Trot};
@@ -269,11 +269,11 @@ impl Behavior {
             .filter(|d| d.t_s.is_finite());
         self.detections_seen = self.detections_seen.max(residuals.detections_total);
         let toes: [Vec2; 4] = std::array::from_fn(|l| {
-            let th = Vec2::new(state.theta[2 * l], state.theta[2 * l + 1]);
+            let th = Vec2::from(state.leg(l).theta);
             leg_to_level(LegKinematics::new(&self.params, th).toe, pitch)
         });
         self.load = std::array::from_fn(|l| {
-            let f = Vec2::new(residuals.toe_force[2 * l], residuals.toe_force[2 * l + 1]);
+            let f = Vec2::from(leg_pair(&residuals.toe_force, l));
             leg_to_level(f, pitch).y
         });
         self.terrain.step(&Proprioception {
@@ -332,12 +332,11 @@ impl Behavior {
                 _ => false,
             };
             self.grounded[l] = status.in_expected_flight[l] == 0;
-            let m = 2 * l..2 * l + 2;
-            let theta = Vec2::new(state.theta[2 * l], state.theta[2 * l + 1]);
-            let dtheta = Vec2::new(state.dtheta[2 * l], state.dtheta[2 * l + 1]);
+            let motors = state.leg(l);
+            let (theta, dtheta) = (Vec2::from(motors.theta), Vec2::from(motors.dtheta));
             let (u, theta_d, toe) = leg_pwm(&self.params, &target, pitch, supply, theta, dtheta);
-            command.pwm[m.clone()].copy_from_slice(u.as_slice());
-            status.target_theta[m].copy_from_slice(theta_d.as_slice());
+            set_leg_pair(&mut command.pwm, l, u.into());
+            set_leg_pair(&mut status.target_theta, l, theta_d.into());
             status.kp = target.gains.kp;
             status.kd = target.gains.kd;
             self.last_toe[l] = toe;

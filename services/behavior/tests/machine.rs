@@ -3,7 +3,9 @@
 
 use proprio_behavior::legs::{leg_pwm, LegTarget, Supply};
 use proprio_behavior::{Behavior, ChangeReason, Task};
-use proprio_bus::{Detection, DetectionKind, GaitId, Mode, Residuals, State};
+use proprio_bus::{
+    leg_pair, set_leg_pair, Detection, DetectionKind, GaitId, Mode, Residuals, State, NUM_MOTORS,
+};
 use proprio_config::RobotConfig;
 use proprio_gait::{GaitConfig, Leg};
 use proprio_model::motor::PdGains;
@@ -27,8 +29,7 @@ fn state(robot: &RobotConfig, gait: &GaitConfig, ms: u64) -> State {
         inverse_kinematics(&robot.leg_params(), Vec2::new(0.0, -gait.climb.stand_depth)).unwrap();
     let mut s = State { seq: ms + 1, board_time_us: ms * 1000, supply_v: 16.0, ..State::default() };
     for leg in 0..4 {
-        s.theta[2 * leg] = th[0];
-        s.theta[2 * leg + 1] = th[1];
+        set_leg_pair(&mut s.theta, leg, th.into());
     }
     s.board_status = proprio_wire::Status::ARMED.0;
     s
@@ -228,8 +229,7 @@ fn a_supporting_leg_without_load_reaches_deeper_and_a_loaded_one_does_not() {
 fn state_with_toe(robot: &RobotConfig, gait: &GaitConfig, ms: u64, leg: Leg, toe: Vec2) -> State {
     let mut s = state(robot, gait, ms);
     let th = inverse_kinematics(&robot.leg_params(), toe).unwrap();
-    s.theta[2 * leg.index()] = th[0];
-    s.theta[2 * leg.index() + 1] = th[1];
+    set_leg_pair(&mut s.theta, leg.index(), th.into());
     s
 }
 
@@ -286,10 +286,8 @@ fn a_toe_stopped_behind_its_hip_swings_higher_for_a_while_and_only_that_leg() {
     let s = state_with_toe(&robot, &gait, ms, Leg::FrontRight, behind);
     reflexed.step(&s, &detection(DetectionKind::Stair, Leg::FrontRight, total + 1, 0.0), 0);
     plain.step(&s, &detection(DetectionKind::Touchdown, Leg::FrontRight, total + 1, 0.0), 0);
-    let length = |theta: &[f64], l: usize| {
-        let toe =
-            proprio_model::LegKinematics::new(&params, Vec2::new(theta[2 * l], theta[2 * l + 1]))
-                .toe;
+    let length = |theta: &[f64; NUM_MOTORS], l: usize| {
+        let toe = proprio_model::LegKinematics::new(&params, Vec2::from(leg_pair(theta, l))).toe;
         toe.norm()
     };
     let quiet = detection(DetectionKind::Touchdown, Leg::FrontRight, total + 1, 0.0);

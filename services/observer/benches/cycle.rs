@@ -5,7 +5,7 @@
 //! `CARGO_TARGET_DIR=/work/target-obs cargo bench -p proprio-observer --bench cycle`
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use proprio_bus::{BehaviorStatus, GaitId, Mode, State};
+use proprio_bus::{motor_index, BehaviorStatus, GaitId, Mode, State};
 use proprio_config::RobotConfig;
 use proprio_gait::{GaitConfig, Leg, Trot};
 use proprio_observer::config::ModelChoice;
@@ -43,9 +43,9 @@ fn inputs(robot: &RobotConfig, gait: &GaitConfig, t: f64) -> (State, [f64; 8], B
         let ahead = trot.target_theta(&params, leg, t + 0.001).unwrap();
         status.phase[l] = trot.phase(leg, t);
         for j in 0..2 {
-            state.theta[2 * l + j] = theta[j];
-            state.dtheta[2 * l + j] = (ahead[j] - theta[j]) / 0.001;
-            pwm[2 * l + j] = 0.1 * (j as f64 - 0.5);
+            state.theta[motor_index(l, j)] = theta[j];
+            state.dtheta[motor_index(l, j)] = (ahead[j] - theta[j]) / 0.001;
+            pwm[motor_index(l, j)] = 0.1 * (j as f64 - 0.5);
         }
     }
     (state, pwm, status)

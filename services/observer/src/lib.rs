@@ -53,7 +53,7 @@ pub use report::ObserverReport;
 
 use detect::DetectInputs;
 use offline::MAX_DELAY_STEPS;
-use proprio_bus::{BehaviorStatus, GaitId, Residuals, State};
+use proprio_bus::{leg_pair, set_leg_pair, BehaviorStatus, GaitId, Residuals, State};
 use proprio_config::RobotConfig;
 use proprio_gait::{GaitConfig, GaitError, Gaits, TrotKind};
 use proprio_model::motor::{clamp_pwm, pwm_limit};
@@ -164,14 +164,11 @@ impl Observer {
         let pitch =
             if state.imu_orientation[1].is_finite() { state.imu_orientation[1] } else { 0.0 };
         let measured: [LegState; 4] = std::array::from_fn(|l| {
-            LegState::new(
-                Vec2::new(state.theta[2 * l], state.theta[2 * l + 1]),
-                Vec2::new(state.dtheta[2 * l], state.dtheta[2 * l + 1]),
-            )
+            LegState::new(Vec2::from(state.leg(l).theta), Vec2::from(state.leg(l).dtheta))
         });
         let limit = pwm_limit(self.i_max, self.params.r, voltage);
         let applied: [Vec2; 4] = std::array::from_fn(|l| {
-            let cmd = Vec2::new(pwm[2 * l], pwm[2 * l + 1]);
+            let cmd = Vec2::from(leg_pair(pwm, l));
             match self.pwm_source {
                 PwmSource::Commanded => self.delays[l].push(cmd.map(|u| clamp_pwm(u, limit))),
                 PwmSource::Applied => cmd.map(|u| clamp_pwm(u, 1.0)),
@@ -209,10 +206,9 @@ impl Observer {
             o.offline_r_vel[l] = off[l].vel;
             o.online_r_pos[l] = on[l].pos;
             o.online_r_vel[l] = on[l].vel;
-            let motors = 2 * l..2 * l + 2;
-            o.prediction_theta[motors.clone()].copy_from_slice(prediction[l].theta.as_slice());
-            o.prediction_dtheta[motors.clone()].copy_from_slice(prediction[l].dtheta.as_slice());
-            o.toe_force[motors].copy_from_slice(force[l].as_slice());
+            set_leg_pair(&mut o.prediction_theta, l, prediction[l].theta.into());
+            set_leg_pair(&mut o.prediction_dtheta, l, prediction[l].dtheta.into());
+            set_leg_pair(&mut o.toe_force, l, force[l].into());
         }
         o.detection = detection;
         o.detections_total = total;
@@ -361,7 +357,7 @@ impl OfflineSet {
         let trot = *reference.trot();
         Some(std::array::from_fn(|l| {
             let m = &measured[l];
-            let published = Vec2::new(status.target_theta[2 * l], status.target_theta[2 * l + 1]);
+            let published = Vec2::from(leg_pair(&status.target_theta, l));
             let offset = match trot.theta_at_phase(params, status.phase[l]) {
                 Ok(own) if published.iter().all(|x| x.is_finite()) => published - own,
                 _ => Vec2::zeros(),

@@ -3,6 +3,7 @@
 mod common;
 
 use common::*;
+use proprio_bus::leg_pair;
 use proprio_gait::Trot;
 use proprio_model::Vec2;
 use proprio_observer::Observer;
@@ -28,7 +29,7 @@ fn recover(force: Vec2) -> (f64, f64) {
     let samples = ((START + LENGTH + 0.1) / DT) as u64;
     run_trot(&mut observer, &mut truth, &driver, samples, &push, |k, r, _, _| {
         let t = k as f64 * DT;
-        let est = |l: usize| Vec2::new(r.toe_force[2 * l], r.toe_force[2 * l + 1]);
+        let est = |l: usize| Vec2::from(leg_pair(&r.toe_force, l));
         if t < 1.0 {
             return;
         }

@@ -4,7 +4,7 @@
 mod common;
 
 use common::*;
-use proprio_bus::{BehaviorStatus, GaitId};
+use proprio_bus::{leg_pair, set_leg_pair, BehaviorStatus, GaitId};
 use proprio_gait::{Trot, TrotKind};
 use proprio_model::motor::{clamp_pwm, pwm_limit};
 use proprio_model::{DelayLine, Vec2};
@@ -114,11 +114,10 @@ fn applied_pwm_gives_the_same_residuals_as_delaying_the_commands() {
         let state = truth.state(k);
         let (cmd, status) = driver.command(k, k as f64 * DT, &truth.legs, truth.voltage);
         let mut applied = [0.0; 8];
-        for l in 0..4 {
-            let c = Vec2::new(cmd[2 * l], cmd[2 * l + 1]).map(|u| clamp_pwm(u, limit));
-            let u = delays[l].push(c);
-            applied[2 * l] = u[0];
-            applied[2 * l + 1] = u[1];
+        for (l, delay) in delays.iter_mut().enumerate() {
+            let c = Vec2::from(leg_pair(&cmd, l)).map(|u| clamp_pwm(u, limit));
+            let u = delay.push(c);
+            set_leg_pair(&mut applied, l, u.into());
         }
         let ra = *a.step(&state, &cmd, &status);
         let rb = *b.step(&state, &applied, &status);

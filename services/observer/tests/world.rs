@@ -17,7 +17,7 @@
 //! tick after its state, so there the world's delay *is* the whole delay), because it pushes a
 //! toe with [`World::set_external_toe_force`] and the harness does not hand out its world.
 
-use proprio_bus::{Detection, DetectionKind, GaitId, Mode, Residuals, State};
+use proprio_bus::{leg_pair, Detection, DetectionKind, GaitId, Mode, Residuals, State};
 use proprio_config::RobotConfig;
 use proprio_gait::GaitConfig;
 use proprio_gateway::Limits;
@@ -282,7 +282,7 @@ fn push_and_estimate_gain(
             // Leg frame = world frame rotated by the body pitch (0: the body is held level).
             let pitch = out.body.pitch;
             let rot = Mat2::new(pitch.cos(), -pitch.sin(), pitch.sin(), pitch.cos());
-            let est = |l: usize| rot * Vec2::new(r.toe_force[2 * l], r.toe_force[2 * l + 1]);
+            let est = |l: usize| rot * Vec2::from(leg_pair(&r.toe_force, l));
             // The estimate at state t lags the force: the push acts on the tick after t.
             if (start + SETTLE..start + LENGTH).contains(&t) {
                 let truth_leg = rot.transpose() * out.toes[leg].force;

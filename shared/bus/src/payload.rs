@@ -11,7 +11,9 @@
 //! and the bytes come from another process.
 //!
 //! Motor arrays are indexed `2 * leg + j` ([`motor_index`]), legs 0 FL, 1 FR, 2 RL, 3 RR, and
-//! `j = 0` for θ0, `j = 1` for θ1, in the model frame of docs/model.md §Frames and angles.
+//! `j = 0` for θ0, `j = 1` for θ1, in the model frame of docs/model.md §Frames and angles. Read
+//! and write one leg's pair with [`State::leg`], [`leg_pair`] and [`set_leg_pair`] rather than
+//! by hand-written indexes.
 
 use iceoryx2::prelude::ZeroCopySend;
 
@@ -32,6 +34,27 @@ pub const LEG_RR: usize = 3;
 /// Index into the 8-motor arrays of motor `joint` (0 for θ0, 1 for θ1) of `leg` (0..4).
 pub const fn motor_index(leg: usize, joint: usize) -> usize {
     2 * leg + joint
+}
+
+/// The `[θ0, θ1]` entries of `leg` (0..4) in an 8-motor array (angles, rates, PWM, forces).
+pub const fn leg_pair(motors: &[f64; NUM_MOTORS], leg: usize) -> [f64; 2] {
+    [motors[motor_index(leg, 0)], motors[motor_index(leg, 1)]]
+}
+
+/// Sets the `[θ0, θ1]` entries of `leg` (0..4) in an 8-motor array.
+pub fn set_leg_pair(motors: &mut [f64; NUM_MOTORS], leg: usize, pair: [f64; 2]) {
+    motors[motor_index(leg, 0)] = pair[0];
+    motors[motor_index(leg, 1)] = pair[1];
+}
+
+/// One leg's two motors in a [`State`]: a copy, so the payload's `#[repr(C)]` layout stays the
+/// flat 8-motor arrays the peers share.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct LegMotors {
+    /// Model angles `[θ0, θ1]`, rad.
+    pub theta: [f64; 2],
+    /// Model angular rates `[θ̇0, θ̇1]`, rad/s.
+    pub dtheta: [f64; 2],
 }
 
 /// One decoded board frame, published by the gateway at the board's rate (1 kHz).
@@ -78,6 +101,19 @@ impl Default for State {
             last_command_seq: 0,
             received_ns: 0,
         }
+    }
+}
+
+impl State {
+    /// The angles and rates of `leg` (0..4).
+    pub const fn leg(&self, leg: usize) -> LegMotors {
+        LegMotors { theta: leg_pair(&self.theta, leg), dtheta: leg_pair(&self.dtheta, leg) }
+    }
+
+    /// Sets the angles and rates of `leg` (0..4).
+    pub fn set_leg(&mut self, leg: usize, motors: LegMotors) {
+        set_leg_pair(&mut self.theta, leg, motors.theta);
+        set_leg_pair(&mut self.dtheta, leg, motors.dtheta);
     }
 }
 
@@ -188,6 +224,22 @@ pub struct LinkHealth {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_leg_is_its_two_motors_of_the_flat_arrays() {
+        let mut s = State::default();
+        for m in 0..NUM_MOTORS {
+            s.theta[m] = m as f64;
+            s.dtheta[m] = -(m as f64);
+        }
+        assert_eq!(s.leg(2), LegMotors { theta: [4.0, 5.0], dtheta: [-4.0, -5.0] });
+        s.set_leg(3, LegMotors { theta: [10.0, 11.0], dtheta: [12.0, 13.0] });
+        assert_eq!((s.theta[6], s.theta[7], s.dtheta[6], s.dtheta[7]), (10.0, 11.0, 12.0, 13.0));
+        let mut pwm = [0.0; NUM_MOTORS];
+        set_leg_pair(&mut pwm, 1, [0.5, -0.5]);
+        assert_eq!(pwm, [0.0, 0.0, 0.5, -0.5, 0.0, 0.0, 0.0, 0.0]);
+        assert_eq!(leg_pair(&pwm, 1), [0.5, -0.5]);
+    }
 
     #[test]
     fn latency_stats_json_is_the_five_numbers_with_null_for_non_finite() {

@@ -5,6 +5,7 @@
 //! delay `d` (docs/model.md §Actuation delay). RK4 at a substep of the 1 ms tick.
 //! Or, with a scenario, the whole robot in its world ([`Physics::World`]).
 
+use proprio_bus::leg_pair;
 use proprio_model::{
     step, DelayError, DelayLine, Drive, Integrator, LegParams, LegState, ModelKind, Vec2,
 };
@@ -62,7 +63,7 @@ impl Legs {
     pub fn advance(&mut self, pwm: &[f64; 8], voltage: f64) {
         for _ in 0..self.substeps {
             for leg in 0..4 {
-                let commanded = Vec2::new(pwm[2 * leg], pwm[2 * leg + 1]);
+                let commanded = Vec2::from(leg_pair(pwm, leg));
                 // The line holds the command of every substep, so a delay that is not a whole
                 // number of ticks still lands at the right substep.
                 let acting = self.delay[leg].push(commanded);
@@ -153,7 +154,7 @@ impl Physics {
             Physics::FreeAir(legs) => legs.acting_pwm(leg),
             Physics::World(world) => {
                 let pwm = world.output().pwm;
-                Vec2::new(pwm[2 * leg], pwm[2 * leg + 1])
+                Vec2::from(leg_pair(&pwm, leg))
             }
         }
     }

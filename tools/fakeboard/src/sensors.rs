@@ -9,6 +9,7 @@
 //! Rates: true rate plus Gaussian noise, mapped the same way. The IMU of a level, still body
 //! reads zero angles and rates and the reaction to gravity, `(0, 0, g)`.
 
+use proprio_bus::motor_index;
 use proprio_config::HardwareMap;
 use proprio_model::LegState;
 use proprio_wire::{State, Status};
@@ -92,8 +93,10 @@ impl Sensors {
         let mut vel = [0.0; 8];
         for (leg, s) in legs.iter().enumerate() {
             for j in 0..2 {
-                pos[2 * leg + j] = s.theta[j] + self.rng.normal(self.config.encoder_noise_rad);
-                vel[2 * leg + j] = s.dtheta[j] + self.rng.normal(self.config.velocity_noise_rad_s);
+                pos[motor_index(leg, j)] =
+                    s.theta[j] + self.rng.normal(self.config.encoder_noise_rad);
+                vel[motor_index(leg, j)] =
+                    s.dtheta[j] + self.rng.normal(self.config.velocity_noise_rad_s);
             }
         }
         let (mut raw_pos, raw_vel) = self.map.to_raw(&pos, &vel);

@@ -4,6 +4,7 @@
 mod common;
 
 use common::{arm_and_clear, command, model_of, pd_all, robot, Host};
+use proprio_bus::motor_index;
 use proprio_fakeboard::{Board, BoardConfig, Inbound, InitialPose, SensorConfig};
 use proprio_model::motor::PdGains;
 use proprio_model::{inverse_kinematics, LegKinematics, LegParams, Vec2};
@@ -266,8 +267,8 @@ fn ideal_sensors_report_the_truth_through_the_mapping() {
         let (pos, vel) = model_of(&board, host.last_state());
         for (leg, s) in before.iter().enumerate() {
             for j in 0..2 {
-                assert!((pos[2 * leg + j] - s.theta[j]).abs() <= 0.5e-6 + 1e-12);
-                assert!((vel[2 * leg + j] - s.dtheta[j]).abs() <= 0.5e-6 + 1e-12);
+                assert!((pos[motor_index(leg, j)] - s.theta[j]).abs() <= 0.5e-6 + 1e-12);
+                assert!((vel[motor_index(leg, j)] - s.dtheta[j]).abs() <= 0.5e-6 + 1e-12);
             }
         }
     }

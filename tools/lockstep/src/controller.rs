@@ -1,7 +1,7 @@
 //! What commands the robot in the harness: the services' pure step functions behind one
 //! trait, called once per state sample on the harness's thread.
 
-use proprio_bus::{Command, State};
+use proprio_bus::{set_leg_pair, Command, State};
 use proprio_model::motor::{pd, PdGains};
 use proprio_model::{inverse_kinematics, IkError, LegParams, Vec2};
 
@@ -34,11 +34,10 @@ impl Controller for StandingPd {
         }
         let mut pwm = [0.0; 8];
         for leg in 0..4 {
-            let th = Vec2::new(s.theta[2 * leg], s.theta[2 * leg + 1]);
-            let dth = Vec2::new(s.dtheta[2 * leg], s.dtheta[2 * leg + 1]);
+            let th = Vec2::from(s.leg(leg).theta);
+            let dth = Vec2::from(s.leg(leg).dtheta);
             let out = pd(self.gains, self.target, th, dth);
-            pwm[2 * leg] = out[0];
-            pwm[2 * leg + 1] = out[1];
+            set_leg_pair(&mut pwm, leg, out.into());
         }
         self.seq += 1;
         Command {

@@ -23,7 +23,9 @@
 //! reaches (a run on the simulated clock, where an allocation costs no deadline anyway).
 
 use crate::controller::Controller;
-use proprio_bus::{BehaviorStatus, Command, Detection, GaitId, Mode, Residuals, State};
+use proprio_bus::{
+    set_leg_pair, BehaviorStatus, Command, Detection, GaitId, Mode, Residuals, State,
+};
 use proprio_config::RobotConfig;
 use proprio_gait::{GaitConfig, GaitError, Leg, Trot, TrotKind};
 use proprio_model::motor::pd;
@@ -148,13 +150,12 @@ impl TrotSchedule {
             let phase = self.trot.phase(leg, t);
             // The toe targets were checked reachable when the trot was built; were one not, the
             // leg would hold its angles (zero proportional term) rather than fail the loop.
-            let m = 2 * l..2 * l + 2;
-            let theta = Vec2::new(state.theta[2 * l], state.theta[2 * l + 1]);
-            let dtheta = Vec2::new(state.dtheta[2 * l], state.dtheta[2 * l + 1]);
+            let motors = state.leg(l);
+            let (theta, dtheta) = (Vec2::from(motors.theta), Vec2::from(motors.dtheta));
             let target = self.trot.theta_at_phase(&self.params, phase).unwrap_or(theta);
             let u = pd(gains, target, theta, dtheta);
-            command.pwm[m.clone()].copy_from_slice(u.as_slice());
-            status.target_theta[m].copy_from_slice(target.as_slice());
+            set_leg_pair(&mut command.pwm, l, u.into());
+            set_leg_pair(&mut status.target_theta, l, target.into());
             status.phase[l] = phase;
             status.in_expected_flight[l] = u8::from(self.trot.in_expected_flight(phase));
             // The current swing's touchdown, or the last one's, kept through the stance (the
@@ -298,6 +299,7 @@ impl Controller for ScheduledTrot {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use proprio_bus::leg_pair;
     use std::path::PathBuf;
 
     fn path(name: &str) -> PathBuf {
@@ -351,7 +353,7 @@ mod tests {
                     last_td[l] = st.expect_touchdown_s[l];
                 }
                 let target = trot.target_theta(&robot.leg_params(), leg, t).unwrap();
-                assert_eq!(st.target_theta[2 * l..2 * l + 2], *target.as_slice());
+                assert_eq!(leg_pair(&st.target_theta, l), <[f64; 2]>::from(target));
             }
         }
         // Two periods: FL and RR start in stance (the last touchdown before the start, then
@@ -396,7 +398,7 @@ mod tests {
             for leg in Leg::ALL {
                 let t = (ms as f64 - 10.0) * 1e-3;
                 let th = trot.target_theta(&robot.leg_params(), leg, t).unwrap();
-                s.theta[2 * leg.index()..2 * leg.index() + 2].copy_from_slice(th.as_slice());
+                set_leg_pair(&mut s.theta, leg.index(), th.into());
             }
             let ca = a.step(&s, 0);
             let cb = b.step(&s, 0);

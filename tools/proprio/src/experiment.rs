@@ -65,7 +65,7 @@
 
 use anyhow::{bail, ensure, Context};
 use clap::{Args, Subcommand};
-use proprio_bus::{BehaviorStatus, Command, State, NUM_MOTORS};
+use proprio_bus::{motor_index, set_leg_pair, BehaviorStatus, Command, State, NUM_MOTORS};
 use proprio_config::RobotConfig;
 use proprio_gait::{GaitConfig, Leg, Trot};
 use proprio_gateway::Limits;
@@ -244,7 +244,7 @@ struct Sample {
 
 impl Sample {
     fn tracking(&self, leg: usize) -> (f64, f64) {
-        let m = [2 * leg, 2 * leg + 1];
+        let m = [motor_index(leg, 0), motor_index(leg, 1)];
         let pos = m.iter().map(|&i| (self.target[i] - self.theta[i]).abs()).sum::<f64>() / 2.0;
         let vel =
             m.iter().map(|&i| (self.target_rate[i] - self.dtheta[i]).abs()).sum::<f64>() / 2.0;
@@ -345,15 +345,12 @@ fn run_cycle(
             contact: truth.toes.map(|t| t.kind != ContactKind::None),
         };
         for l in 0..4 {
-            let measured = LegState::new(
-                Vec2::new(state.theta[2 * l], state.theta[2 * l + 1]),
-                Vec2::new(state.dtheta[2 * l], state.dtheta[2 * l + 1]),
-            );
+            let measured =
+                LegState::new(Vec2::from(state.leg(l).theta), Vec2::from(state.leg(l).dtheta));
             let r = reference.residual(status.phase[l], &measured);
             sample.offline[l] = (r.pos, r.vel);
             let rate = target_rate(setup, status.phase[l]);
-            sample.target_rate[2 * l] = rate[0];
-            sample.target_rate[2 * l + 1] = rate[1];
+            set_leg_pair(&mut sample.target_rate, l, rate.into());
         }
         samples.push(sample);
     }

@@ -8,7 +8,7 @@
 
 use anyhow::Context;
 use clap::Args;
-use proprio_bus::{monotonic_ns, Bus, Command, State, Topic, Wake, NUM_LEGS};
+use proprio_bus::{monotonic_ns, set_leg_pair, Bus, Command, State, Topic, Wake, NUM_LEGS};
 use proprio_config::{cli, RobotConfig};
 use proprio_model::motor::{pd, PdGains};
 use proprio_model::{inverse_kinematics, Vec2};
@@ -94,11 +94,10 @@ pub fn run(args: &HoldArgs) -> anyhow::Result<()> {
         let mut pwm = [0.0; 8];
         let mut err = 0.0f64;
         for leg in 0..NUM_LEGS {
-            let th = Vec2::new(s.theta[2 * leg], s.theta[2 * leg + 1]);
-            let dth = Vec2::new(s.dtheta[2 * leg], s.dtheta[2 * leg + 1]);
+            let th = Vec2::from(s.leg(leg).theta);
+            let dth = Vec2::from(s.leg(leg).dtheta);
             let out = pd(gains, target, th, dth);
-            pwm[2 * leg] = out[0];
-            pwm[2 * leg + 1] = out[1];
+            set_leg_pair(&mut pwm, leg, out.into());
             err = err.max((th - target).abs().max());
         }
         sum.commands += 1;

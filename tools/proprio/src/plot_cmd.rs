@@ -21,7 +21,7 @@
 //! skipped with a note; a recording whose recorder dropped messages is plotted with a warning.
 
 use anyhow::{bail, Context};
-use proprio_bus::{Detection, DetectionKind, NUM_LEGS};
+use proprio_bus::{leg_pair, Detection, DetectionKind, NUM_LEGS};
 use proprio_plot::{Color, Marker, Series, Span, TimeSeries};
 use proprio_recording::{Channel, Recording};
 use serde_json::json;
@@ -240,13 +240,13 @@ fn figures(rec: &Recording) -> Vec<Figure> {
             vec![
                 line(
                     "Fx",
-                    rec.residuals.iter().map(|(_, r)| r.toe_force[2 * leg]).collect(),
+                    rec.residuals.iter().map(|(_, r)| leg_pair(&r.toe_force, leg)[0]).collect(),
                     Color::BLUE,
                     false,
                 ),
                 line(
                     "Fz",
-                    rec.residuals.iter().map(|(_, r)| r.toe_force[2 * leg + 1]).collect(),
+                    rec.residuals.iter().map(|(_, r)| leg_pair(&r.toe_force, leg)[1]).collect(),
                     Color::GREEN,
                     false,
                 ),

@@ -16,7 +16,7 @@
 //! new segment, and a tick whose command is missing (or whose state's status is unknown) has
 //! no input, so no prediction window of the cost or sample of the linear stage uses it.
 
-use proprio_bus::{Command, State};
+use proprio_bus::{leg_pair, Command, State};
 use proprio_model::motor::{clamp_pwm, pwm_limit};
 use proprio_model::Vec2;
 use proprio_wire::fixed::{duty_to_pwm, pwm_to_duty};
@@ -116,9 +116,9 @@ impl Dataset {
             seg.voltage.push(s.supply_v);
             seg.pitch.push(s.imu_orientation[1]);
             for (leg, series) in seg.legs.iter_mut().enumerate() {
-                series.theta.push(Vec2::new(s.theta[2 * leg], s.theta[2 * leg + 1]));
-                series.dtheta.push(Vec2::new(s.dtheta[2 * leg], s.dtheta[2 * leg + 1]));
-                series.pwm_in.push(input.map(|u| Vec2::new(u[2 * leg], u[2 * leg + 1])));
+                series.theta.push(Vec2::from(s.leg(leg).theta));
+                series.dtheta.push(Vec2::from(s.leg(leg).dtheta));
+                series.pwm_in.push(input.map(|u| Vec2::from(leg_pair(&u, leg))));
             }
         }
         out.segments.extend(seg);

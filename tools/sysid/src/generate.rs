@@ -3,7 +3,7 @@
 //! lockstep harness (board + gateway core + controller, deterministic), with every state and
 //! command kept — the same payloads a recording of `proprio sim` holds.
 
-use proprio_bus::{Command, State};
+use proprio_bus::{set_leg_pair, Command, State};
 use proprio_config::RobotConfig;
 use proprio_gait::{GaitConfig, Leg, SpeedRamp, Trot};
 use proprio_gateway::Limits;
@@ -76,13 +76,12 @@ impl Controller for RampPd {
         let mut pwm = [0.0; 8];
         for leg in Leg::ALL {
             let l = leg.index();
-            let theta = Vec2::new(s.theta[2 * l], s.theta[2 * l + 1]);
-            let dtheta = Vec2::new(s.dtheta[2 * l], s.dtheta[2 * l + 1]);
+            let theta = Vec2::from(s.leg(l).theta);
+            let dtheta = Vec2::from(s.leg(l).dtheta);
             // Checked reachable when the ramp's trot was built; were it not, hold the angles.
             let target = self.ramp.target_theta(&self.params, leg, t).unwrap_or(theta);
             let u = pd(gains, target, theta, dtheta);
-            pwm[2 * l] = u[0];
-            pwm[2 * l + 1] = u[1];
+            set_leg_pair(&mut pwm, l, u.into());
         }
         self.seq += 1;
         Command {

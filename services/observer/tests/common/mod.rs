@@ -7,7 +7,9 @@
 
 #![allow(dead_code)]
 
-use proprio_bus::{BehaviorStatus, GaitId, Mode, Residuals, State, NUM_MOTORS};
+use proprio_bus::{
+    leg_pair, motor_index, BehaviorStatus, GaitId, Mode, Residuals, State, NUM_MOTORS,
+};
 use proprio_config::RobotConfig;
 use proprio_gait::{GaitConfig, Leg, Trot};
 use proprio_model::motor::{clamp_pwm, pd, pwm_limit, PdGains};
@@ -89,8 +91,8 @@ impl Truth {
         };
         for (l, leg) in self.legs.iter().enumerate() {
             for j in 0..2 {
-                s.theta[2 * l + j] = leg.theta[j];
-                s.dtheta[2 * l + j] = leg.dtheta[j];
+                s.theta[motor_index(l, j)] = leg.theta[j];
+                s.dtheta[motor_index(l, j)] = leg.dtheta[j];
             }
         }
         s
@@ -102,7 +104,7 @@ impl Truth {
         let limit = pwm_limit(self.i_max, self.params.r, self.voltage);
         let h = DT / self.substeps as f64;
         for l in 0..4 {
-            let c = Vec2::new(cmd[2 * l], cmd[2 * l + 1]).map(|u| clamp_pwm(u, limit));
+            let c = Vec2::from(leg_pair(cmd, l)).map(|u| clamp_pwm(u, limit));
             let applied = self.delays[l].push(c);
             let mut s = self.legs[l];
             for i in 0..self.substeps {
@@ -210,8 +212,8 @@ impl TrotDriver {
                 .expected_touchdown(leg, t)
                 .unwrap_or(t - (phase - td_phase).rem_euclid(1.0) * period);
             for j in 0..2 {
-                cmd[2 * l + j] = u[j];
-                status.target_theta[2 * l + j] = theta_d[j];
+                cmd[motor_index(l, j)] = u[j];
+                status.target_theta[motor_index(l, j)] = theta_d[j];
             }
         }
         (cmd, status)
@@ -339,8 +341,8 @@ impl BoundSwing {
                 0.0
             };
             for j in 0..2 {
-                cmd[2 * l + j] = u[j];
-                status.target_theta[2 * l + j] = theta_d[j];
+                cmd[motor_index(l, j)] = u[j];
+                status.target_theta[motor_index(l, j)] = theta_d[j];
             }
         }
         (cmd, status)

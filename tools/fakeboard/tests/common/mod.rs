@@ -3,6 +3,7 @@
 
 #![allow(dead_code)]
 
+use proprio_bus::{leg_pair, set_leg_pair};
 use proprio_config::RobotConfig;
 use proprio_fakeboard::{Board, Inbound, Tick};
 use proprio_model::motor::{pd, PdGains};
@@ -54,12 +55,11 @@ pub fn model_of(board: &Board, s: &State) -> ([f64; 8], [f64; 8]) {
 /// PD on every leg toward `target` (model angles per leg).
 pub fn pd_all(gains: PdGains, target: &[Vec2; 4], pos: &[f64; 8], vel: &[f64; 8]) -> [f64; 8] {
     let mut pwm = [0.0; 8];
-    for leg in 0..4 {
-        let theta = Vec2::new(pos[2 * leg], pos[2 * leg + 1]);
-        let dtheta = Vec2::new(vel[2 * leg], vel[2 * leg + 1]);
-        let u = pd(gains, target[leg], theta, dtheta);
-        pwm[2 * leg] = u[0];
-        pwm[2 * leg + 1] = u[1];
+    for (leg, &target) in target.iter().enumerate() {
+        let theta = Vec2::from(leg_pair(pos, leg));
+        let dtheta = Vec2::from(leg_pair(vel, leg));
+        let u = pd(gains, target, theta, dtheta);
+        set_leg_pair(&mut pwm, leg, u.into());
     }
     pwm
 }
