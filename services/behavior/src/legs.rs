@@ -3,7 +3,9 @@
 //! PWM scaled to the supply (paper III.B, and its failure: bounds shrank as the battery sagged).
 
 use proprio_model::motor::{pd, PdGains};
-use proprio_model::{inverse_kinematics, LegKinematics, LegParams, Mat2, Vec2};
+use proprio_model::{
+    inverse_kinematics, leg_to_level, level_to_leg, LegKinematics, LegParams, Vec2,
+};
 
 /// Toe lengths the targets are kept within, m: a little inside the five-bar's 0.1–0.3 so that
 /// the inverse kinematics is never at its singular ends.
@@ -45,19 +47,6 @@ impl LegTarget {
     pub fn at(toe: Vec2, gains: PdGains) -> Self {
         Self { toe, gains, extend_pwm: 0.0, impedance: None }
     }
-}
-
-/// The toe point `p` of the level hip frame in the leg frame of a body pitched `pitch` (nose-up
-/// positive): `Rᵀ(pitch)·p`.
-pub fn level_to_leg(p: Vec2, pitch: f64) -> Vec2 {
-    let (s, c) = pitch.sin_cos();
-    Mat2::new(c, s, -s, c) * p
-}
-
-/// The leg-frame point `p` in the level hip frame.
-pub fn leg_to_level(p: Vec2, pitch: f64) -> Vec2 {
-    let (s, c) = pitch.sin_cos();
-    Mat2::new(c, -s, s, c) * p
 }
 
 /// `p` with its length clamped into [`REACH`].
@@ -129,15 +118,6 @@ pub fn blend(a: Vec2, b: Vec2, s: f64) -> Vec2 {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn level_and_leg_frames_are_inverse_rotations() {
-        let p = Vec2::new(0.05, -0.2);
-        let q = level_to_leg(p, 0.4);
-        assert!((leg_to_level(q, 0.4) - p).norm() < 1e-15);
-        // Nose up: a point straight below the hip lies behind it in the leg frame.
-        assert!(level_to_leg(Vec2::new(0.0, -0.2), 0.3).x < 0.0);
-    }
 
     #[test]
     fn reach_is_clamped() {

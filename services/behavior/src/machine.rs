@@ -2,14 +2,14 @@
 
 use crate::bound::{Bound, Pair};
 use crate::footing::Footing;
-use crate::legs::{leg_pwm, leg_to_level, LegTarget, Supply};
+use crate::legs::{leg_pwm, LegTarget, Supply};
 use proprio_bus::{
     leg_pair, observer::NO_TOUCHDOWN, set_leg_pair, BehaviorStatus, Command, DetectionKind, GaitId,
     Mode, Residuals, State, TerrainEstimate, TERRAIN_STEPS,
 };
 use proprio_config::RobotConfig;
 use proprio_gait::{ClimbConfig, GaitConfig, GaitError, Leg, RampError, SpeedRamp, Trot};
-use proprio_model::{LegKinematics, LegParams, Vec2};
+use proprio_model::{leg_to_level, LegKinematics, LegParams, Vec2};
 use proprio_terrain::{Proprioception, Terrain};
 use proprio_wire::Status;
 

@@ -58,7 +58,7 @@ use proprio_config::RobotConfig;
 use proprio_gait::{GaitConfig, GaitError, Gaits, TrotKind};
 use proprio_model::motor::{clamp_pwm, pwm_limit};
 use proprio_model::residual::Residual;
-use proprio_model::{DelayError, DelayLine, LegParams, LegState, Vec2};
+use proprio_model::{leg_to_level, DelayError, DelayLine, LegParams, LegState, Vec2};
 
 /// Time between state samples, s.
 pub const SAMPLE_PERIOD_S: f64 = 1e-3;
@@ -187,10 +187,7 @@ impl Observer {
             offline: offline.as_ref(),
             online: online.as_ref(),
             // The momentum observer's toe forces, turned into the level frame.
-            toe_force: self.momentum.toe_force().map(|f| {
-                let (s, c) = pitch.sin_cos();
-                Vec2::new(c * f.x - s * f.y, s * f.x + c * f.y)
-            }),
+            toe_force: self.momentum.toe_force().map(|f| leg_to_level(f, pitch)),
         });
         let (detection, total) = self.detector.publish();
 

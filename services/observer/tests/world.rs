@@ -23,7 +23,7 @@ use proprio_gait::GaitConfig;
 use proprio_gateway::Limits;
 use proprio_lockstep::{Controller, Harness, ScheduledTrot, TrotSchedule};
 use proprio_model::motor::{clamp_pwm, pwm_limit};
-use proprio_model::{Mat2, Vec2};
+use proprio_model::Vec2;
 use proprio_observer::config::ModelChoice;
 use proprio_observer::{Observer, ObserverConfig};
 use proprio_sim::{ObstacleSpec, Scenario, SensorSpec, Side, TickOutput, TruthSpec, World};
@@ -281,7 +281,7 @@ fn push_and_estimate_gain(
             }
             // Leg frame = world frame rotated by the body pitch (0: the body is held level).
             let pitch = out.body.pitch;
-            let rot = Mat2::new(pitch.cos(), -pitch.sin(), pitch.sin(), pitch.cos());
+            let rot = proprio_model::pitch_rotation(pitch);
             let est = |l: usize| rot * Vec2::from(leg_pair(&r.toe_force, l));
             // The estimate at state t lags the force: the push acts on the tick after t.
             if (start + SETTLE..start + LENGTH).contains(&t) {

@@ -20,6 +20,7 @@
 //! | PD controller, eq. 5                               | [`motor::pd`]                          |
 //! | driver current limit `I_max·R/V`                   | [`motor::pwm_limit`]                   |
 //! | actuation delay `d`                                | [`delay::DelayLine`]                   |
+//! | leg ↔ level frame rotation `R(α)`                 | [`frames`]                             |
 //! | fixed-step integration                             | [`integrate`]                          |
 //! | residuals, eqs. 6–7                                | [`residual`]                           |
 //!
@@ -32,6 +33,7 @@
 
 pub mod delay;
 pub mod dynamics;
+pub mod frames;
 pub mod friction;
 pub mod integrate;
 pub mod kinematics;
@@ -41,6 +43,7 @@ pub mod residual;
 
 pub use delay::{DelayError, DelayLine};
 pub use dynamics::{energy, forward_dynamics, forward_dynamics_reduced, Accel, Energy};
+pub use frames::{leg_to_level, level_to_leg, pitch_rotation};
 pub use integrate::{step, step_from, Actuation, Drive, Integrator, ModelKind};
 pub use kinematics::{inverse_kinematics, IkError, LegKinematics};
 pub use params::LegParams;

@@ -43,8 +43,7 @@ impl BodyState {
 
     /// `R(α)`: body frame → world.
     pub fn rotation(&self) -> Mat2 {
-        let (s, c) = self.pitch.sin_cos();
-        Mat2::new(c, -s, s, c)
+        proprio_model::pitch_rotation(self.pitch)
     }
 
     /// World velocity of the body-fixed point at world offset `r` from the centre:

@@ -27,7 +27,7 @@
 //! Nothing allocates after [`Terrain::new`] but [`Terrain::estimates`] (for reports): at most
 //! [`MAX_STEPS`] steps are kept.
 
-use proprio_model::Vec2;
+use proprio_model::{pitch_rotation, Vec2};
 use serde::{Deserialize, Serialize};
 
 /// Steps remembered (the survey's longest staircase has 12; higher ones are not estimated).
@@ -168,7 +168,8 @@ impl Terrain {
     /// The hip of `leg` from the body centre, world frame.
     fn hip(&self, leg: usize, pitch: f64) -> Vec2 {
         let s = if leg < 2 { self.hip_x } else { -self.hip_x };
-        Vec2::new(s * pitch.cos(), s * pitch.sin())
+        // `R(pitch)·(s, 0)`, as its first column scaled: the same two products, no added zeros.
+        pitch_rotation(pitch).column(0) * s
     }
 
     /// Height of the tread `leg`'s pair stands on, m.
