@@ -83,9 +83,8 @@ struct Ports {
 pub fn run(args: &GatewayArgs) -> anyhow::Result<()> {
     // First: a signal during start-up is a clean stop too, not death by SIGINT.
     let stop = proprio_rt::stop_on_signals().context("cannot install signal handler")?;
-    let estop = Arc::new(AtomicBool::new(false));
-    signal_hook::flag::register(signal_hook::consts::SIGUSR1, Arc::clone(&estop))
-        .context("cannot install the e-stop (SIGUSR1) handler")?;
+    let estop =
+        proprio_rt::estop_on_sigusr1().context("cannot install the e-stop (SIGUSR1) handler")?;
     let robot: RobotConfig = proprio_config::load(&args.robot)?;
     let mut cfg: GatewayConfig = proprio_config::load(&args.config)?;
     if let Some(port) = &args.port {

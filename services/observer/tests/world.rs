@@ -20,8 +20,7 @@
 use proprio_bus::{leg_pair, Detection, DetectionKind, GaitId, Mode, Residuals, State};
 use proprio_config::RobotConfig;
 use proprio_gait::GaitConfig;
-use proprio_gateway::Limits;
-use proprio_lockstep::{Controller, Harness, ScheduledTrot, TrotSchedule};
+use proprio_lockstep::{Controller, Harness, Limits, ScheduledTrot, TrotSchedule};
 use proprio_model::motor::{clamp_pwm, pwm_limit};
 use proprio_model::Vec2;
 use proprio_observer::config::ModelChoice;

@@ -1,14 +1,22 @@
 //! What every real-time process of proprio needs around its loop, in one crate that the
-//! services share instead of depending on each other (the observer and the behavior once
-//! depended on the gateway for its histogram):
+//! services and the supervisor share instead of depending on each other (the observer and the
+//! behavior once depended on the gateway for its histogram):
 //!
 //! - [`latency`] — the fixed-size latency histogram (p50/p99/p99.9/max) the gateway, observer,
 //!   behavior and the in-process runner report with; recording never allocates.
-//! - [`signals`] — the stop flag that SIGINT and SIGTERM raise, installed before start-up so
-//!   that a Ctrl-C while a service builds is a clean stop.
+//! - [`signals`] — the flags signals raise: stop on SIGINT/SIGTERM, installed before start-up
+//!   so that a Ctrl-C while a service builds is a clean stop; the gateway's e-stop on SIGUSR1.
+//! - [`sched`] — `SCHED_FIFO` for a 1 kHz process, and whether a process has it.
+//! - [`process`] — sending a signal to another process (a child to stop, a gateway to e-stop).
+//!
+//! The host clock the loops stamp and time with, `CLOCK_MONOTONIC` nanoseconds, is
+//! `proprio_bus::monotonic_ns`: the bus's payloads carry it.
 
 pub mod latency;
+pub mod process;
+pub mod sched;
 pub mod signals;
 
 pub use latency::Histogram;
-pub use signals::stop_on_signals;
+pub use process::send_signal;
+pub use signals::{estop_on_sigusr1, stop_on_signals};

@@ -26,6 +26,9 @@ mod stalls;
 
 pub use controller::{Controller, StandingPd};
 pub use harness::{Harness, HarnessError, Step, COMPUTE_NS, FRAME_IN_NS};
+/// The gateway's command limits a [`Harness`] clamps with, re-exported so that a user of the
+/// harness does not depend on the gateway crate for them.
+pub use proprio_gateway::Limits;
 pub use runtime::{Runtime, RuntimeError, EVENTS_RESERVED};
 pub use scheduled::{
     hold_body_for_free_swing, ScheduledError, ScheduledTrot, TrotSchedule, DETECTIONS_RESERVED,

@@ -416,8 +416,7 @@ pub fn measure(length: Duration, priority: i32) -> anyhow::Result<Lateness> {
     let handle = thread
         .spawn(move || {
             realtime::request(priority);
-            // SAFETY: sched_getscheduler(2) of the calling thread only reads its policy.
-            let fifo = unsafe { libc::sched_getscheduler(0) } == libc::SCHED_FIFO;
+            let fifo = realtime::is_realtime(0);
             let mut late_us = Vec::with_capacity(cycles as usize);
             let mut missed = 0u64;
             let start = now_ns() + period_ns;

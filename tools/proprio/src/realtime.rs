@@ -12,7 +12,10 @@
 //! machine.
 //!
 //! Asking needs `CAP_SYS_NICE` or an `RLIMIT_RTPRIO` (`ulimit -r`) at least the priority; a
-//! child that did not get it runs on as before, and the supervisor warns once.
+//! child that did not get it runs on as before, and the supervisor warns once. This module is
+//! the policy (which child gets which priority); the syscalls are `proprio_rt::sched`'s.
+
+pub use proprio_rt::sched::{is_realtime, request};
 
 /// `SCHED_FIFO` priority of each child (1–99; higher preempts lower).
 pub fn priority_of(name: &str) -> i32 {
@@ -24,24 +27,6 @@ pub fn priority_of(name: &str) -> i32 {
     }
 }
 
-/// Sets `SCHED_FIFO` at `priority` for the calling process. Only an async-signal-safe
-/// syscall, for use between fork and exec (its failure is seen by [`is_realtime`]).
-pub fn request(priority: i32) {
-    let param = libc::sched_param { sched_priority: priority };
-    // SAFETY: sched_setscheduler(2) reads `param`, a valid local, and changes only the calling
-    // process's scheduling; it is async-signal-safe and allocates nothing.
-    unsafe {
-        libc::sched_setscheduler(0, libc::SCHED_FIFO, &param);
-    }
-}
-
-/// Whether process `pid` runs under `SCHED_FIFO`.
-pub fn is_realtime(pid: u32) -> bool {
-    let Ok(pid) = i32::try_from(pid) else { return false };
-    // SAFETY: sched_getscheduler(2) only reads the scheduling policy of `pid`.
-    unsafe { libc::sched_getscheduler(pid) == libc::SCHED_FIFO }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -51,12 +36,5 @@ mod tests {
         let p: Vec<i32> = ["board", "gateway", "behavior", "observer"].map(priority_of).into();
         assert!(p.windows(2).all(|w| w[0] > w[1]), "{p:?}");
         assert!(p.iter().all(|&p| (1..=99).contains(&p)));
-    }
-
-    #[test]
-    fn an_ordinary_process_is_not_realtime() {
-        // The test runner itself is not started with real-time priority.
-        assert!(!is_realtime(std::process::id()));
-        assert!(!is_realtime(u32::MAX));
     }
 }

@@ -15,6 +15,7 @@ use anyhow::{bail, Context};
 use clap::Args;
 use proprio_bus::{monotonic_ns, Bus, State, Subscriber, Topic, Wake};
 use proprio_config::cli;
+use proprio_rt::send_signal;
 use proprio_wire::Status;
 use std::io::Write;
 use std::time::{Duration, Instant};
@@ -62,10 +63,11 @@ pub fn run(args: &StopArgs) -> anyhow::Result<()> {
     let mut out = std::io::stdout().lock();
     let mut failed = Vec::new();
     for t in &targets {
-        // SAFETY: kill(2) only sends a signal. The pid is the live gateway iceoryx2 recorded
-        // for its node; the gateway installs its SIGUSR1 handler before it creates that node.
-        if unsafe { libc::kill(t.pid, libc::SIGUSR1) } != 0 {
-            let e = std::io::Error::last_os_error();
+        // The pid is the live gateway iceoryx2 recorded for its node; the gateway installs its
+        // SIGUSR1 handler before it creates that node.
+        // SIGUSR1 to a negative pid would reach a process group: `u32::MAX` is refused.
+        let pid = u32::try_from(t.pid).unwrap_or(u32::MAX);
+        if let Err(e) = send_signal(pid, libc::SIGUSR1) {
             failed.push(format!(
                 "gateway pid {} (prefix {}): cannot signal it: {e}",
                 t.pid, t.prefix

@@ -310,10 +310,9 @@ impl Service {
         if let Some(status) = self.exited()? {
             return Ok(status);
         }
-        // SAFETY: kill(2) on our own child, not reaped yet: its pid cannot have been reused.
-        unsafe {
-            libc::kill(self.child.id() as i32, libc::SIGINT);
-        }
+        // Our own child, not reaped yet: its pid cannot have been reused. A failure (it has
+        // just exited) is seen below.
+        let _ = proprio_rt::send_signal(self.child.id(), libc::SIGINT);
         let end = Instant::now() + grace;
         while Instant::now() < end {
             if let Some(status) = self.exited()? {
