@@ -1,7 +1,7 @@
 //! The behavior: the state machine of paper section III, the gaits and the PD law (eq. 5). A
 //! pure library: [`Behavior::step`] takes a state sample and the newest residuals and returns
 //! the command, the status published for the observer and any mode change; no I/O, no clock,
-//! no allocation after [`Behavior::new`].
+//! no allocation after [`Behavior::new`] (`tests/no_alloc.rs`, in every mode).
 //!
 //! The climb ([`Task::Climb`]), every number from `config/gait.toml`:
 //! - **stand** `climb.stand_ms`, then **trot** on the floor (III.A): the ground trot's triangle
