@@ -2,6 +2,10 @@
 //! config dump`, `proprio doctor`, the systemd units of deploy/systemd and the e-stop
 //! (`proprio stop`) in a multi-process run.
 
+// Test code: a failed unwrap is a failed test (clippy.toml covers only `#[test]` and
+// `#[cfg(test)]` code, not an integration test's helpers).
+#![allow(clippy::unwrap_used)]
+
 mod common;
 
 use common::{proprio, unique_prefix, TempDir};

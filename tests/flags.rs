@@ -5,6 +5,10 @@
 //! Negative values are passed as `--flag=-1`: `--flag -1` is refused by clap as an unknown
 //! argument `-1` before any parser sees it.
 
+// Test code: a failed unwrap is a failed test (clippy.toml covers only `#[test]` and
+// `#[cfg(test)]` code, not an integration test's helpers).
+#![allow(clippy::unwrap_used)]
+
 mod common;
 
 use common::{proprio, unique_prefix};

@@ -2,6 +2,10 @@
 //! that every state frame and every reply can be paired: the command timeout, and the refusal
 //! of a board speaking another protocol version.
 
+// Test code: a failed unwrap is a failed test (clippy.toml covers only `#[test]` and
+// `#[cfg(test)]` code, not an integration test's helpers).
+#![allow(clippy::unwrap_used)]
+
 mod common;
 
 use common::{config, proprio, realtime_slot, unique_prefix, Proc};

@@ -1,6 +1,10 @@
 //! The link end to end over a pseudo-terminal: the simulated board, the gateway and a PD
 //! holder as processes, each test under its own service prefix.
 
+// Test code: a failed unwrap is a failed test (clippy.toml covers only `#[test]` and
+// `#[cfg(test)]` code, not an integration test's helpers).
+#![allow(clippy::unwrap_used)]
+
 mod common;
 
 use common::{config, proprio, read_line_starting, realtime_slot, unique_prefix, Proc, TempDir};

@@ -4,6 +4,10 @@
 //! `command`, to tell when the machine's scheduling rather than the observer moved the legs)
 //! on the bus.
 
+// Test code: a failed unwrap is a failed test (clippy.toml covers only `#[test]` and
+// `#[cfg(test)]` code, not an integration test's helpers).
+#![allow(clippy::unwrap_used)]
+
 mod common;
 
 use common::{config, proprio, read_line_starting, realtime_slot, unique_prefix, Proc, TempDir};

@@ -2,6 +2,10 @@
 //! figure whose axes cover the data, with the flight windows and detections it was given; a
 //! damaged recording is an error naming the file.
 
+// Test code: a failed unwrap is a failed test (clippy.toml covers only `#[test]` and
+// `#[cfg(test)]` code, not an integration test's helpers).
+#![allow(clippy::unwrap_used)]
+
 mod common;
 
 use common::{proprio, TempDir};

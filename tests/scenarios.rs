@@ -2,6 +2,10 @@
 //! and a PD holder as processes: the world runs behind the serial protocol and its truth comes
 //! back in the board's report and truth log.
 
+// Test code: a failed unwrap is a failed test (clippy.toml covers only `#[test]` and
+// `#[cfg(test)]` code, not an integration test's helpers).
+#![allow(clippy::unwrap_used)]
+
 mod common;
 
 use common::{config, proprio, read_line_starting, realtime_slot, unique_prefix, Proc, TempDir};

@@ -1,6 +1,10 @@
 //! `proprio sim` end to end: a short multi-process run (board on a pseudo-terminal, gateway,
 //! observer and behavior as processes), the same in lockstep, and a failing child.
 
+// Test code: a failed unwrap is a failed test (clippy.toml covers only `#[test]` and
+// `#[cfg(test)]` code, not an integration test's helpers).
+#![allow(clippy::unwrap_used)]
+
 mod common;
 
 use common::{config, proprio, realtime_slot, unique_prefix, TempDir};

@@ -3,6 +3,10 @@
 //! no board behind it, a prefix in use. Each test asserts what the user gets — the exit code,
 //! the message, the files — and that no process is left behind.
 
+// Test code: a failed unwrap is a failed test (clippy.toml covers only `#[test]` and
+// `#[cfg(test)]` code, not an integration test's helpers).
+#![allow(clippy::unwrap_used)]
+
 mod common;
 
 use common::{config, proprio, realtime_slot, unique_prefix, TempDir};

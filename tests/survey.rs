@@ -2,6 +2,10 @@
 //! cases): rows, report and figures written; shards merged equal the whole; `--resume` skips
 //! what is done; a bad grid key is refused by name.
 
+// Test code: a failed unwrap is a failed test (clippy.toml covers only `#[test]` and
+// `#[cfg(test)]` code, not an integration test's helpers).
+#![allow(clippy::unwrap_used)]
+
 mod common;
 
 use common::{proprio, TempDir};

@@ -1,6 +1,10 @@
 //! `proprio-behavior` refuses a bad `--seconds` with its range, never with a panic (issue 14; every
 //! flag of every subcommand is tested through `proprio` in the repository's tests/flags.rs).
 
+// Test code: a failed unwrap is a failed test (clippy.toml covers only `#[test]` and
+// `#[cfg(test)]` code, not an integration test's helpers).
+#![allow(clippy::unwrap_used)]
+
 use proprio_testkit::assert_flag_refused;
 
 #[test]

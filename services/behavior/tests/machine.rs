@@ -1,6 +1,10 @@
 //! The state machine on synthetic inputs: which detections move it, and the open-loop terms'
 //! supply scaling.
 
+// Test code: a failed unwrap is a failed test (clippy.toml covers only `#[test]` and
+// `#[cfg(test)]` code, not an integration test's helpers).
+#![allow(clippy::unwrap_used)]
+
 use proprio_behavior::legs::{leg_pwm, LegTarget, Supply};
 use proprio_behavior::{Behavior, ChangeReason, Task};
 use proprio_bus::{

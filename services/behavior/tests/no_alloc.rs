@@ -7,6 +7,10 @@
 //! Counted with a global allocator that tallies the allocations of the current thread only,
 //! around each `step` call alone (building the inputs may allocate; it does not count).
 
+// Test code: a failed unwrap is a failed test (clippy.toml covers only `#[test]` and
+// `#[cfg(test)]` code, not an integration test's helpers).
+#![allow(clippy::unwrap_used)]
+
 use proprio_behavior::{Behavior, Task};
 use proprio_bus::{set_leg_pair, Detection, DetectionKind, Mode, Residuals, State};
 use proprio_config::RobotConfig;

@@ -1,5 +1,9 @@
 //! The gateway's functional core against hand-made board frames.
 
+// Test code: a failed unwrap is a failed test (clippy.toml covers only `#[test]` and
+// `#[cfg(test)]` code, not an integration test's helpers).
+#![allow(clippy::unwrap_used)]
+
 use proprio_bus::{Command as BusCommand, State as BusState};
 use proprio_config::{HardwareMap, Joint, MotorMap};
 use proprio_gateway::{Inbound, Limits, Link, Reply};

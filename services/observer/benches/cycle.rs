@@ -4,6 +4,10 @@
 //!
 //! `CARGO_TARGET_DIR=/work/target-obs cargo bench -p proprio-observer --bench cycle`
 
+// Test code: a failed unwrap is a failed test (clippy.toml covers only `#[test]` and
+// `#[cfg(test)]` code, not an integration test's helpers).
+#![allow(clippy::unwrap_used)]
+
 use criterion::{criterion_group, criterion_main, Criterion};
 use proprio_bus::{motor_index, BehaviorStatus, GaitId, Mode, State};
 use proprio_config::RobotConfig;

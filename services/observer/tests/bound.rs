@@ -3,6 +3,10 @@
 //! is not (cross-leg rejection), plain swinging is nothing, and reaching the floor at the end
 //! of the swing is a touchdown.
 
+// Test code: a failed unwrap is a failed test (clippy.toml covers only `#[test]` and
+// `#[cfg(test)]` code, not an integration test's helpers).
+#![allow(clippy::unwrap_used)]
+
 mod common;
 
 use common::*;

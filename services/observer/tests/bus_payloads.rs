@@ -1,5 +1,9 @@
 //! The observer's payloads travel over the bus unchanged.
 
+// Test code: a failed unwrap is a failed test (clippy.toml covers only `#[test]` and
+// `#[cfg(test)]` code, not an integration test's helpers).
+#![allow(clippy::unwrap_used)]
+
 use proprio_bus::{BehaviorStatus, Bus, Detection, DetectionKind, Residuals, Topic, Wake};
 
 fn prefix(test: &str) -> String {

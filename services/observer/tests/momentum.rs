@@ -1,5 +1,9 @@
 //! The momentum observer recovers a constant external toe force applied to the simulated truth.
 
+// Test code: a failed unwrap is a failed test (clippy.toml covers only `#[test]` and
+// `#[cfg(test)]` code, not an integration test's helpers).
+#![allow(clippy::unwrap_used)]
+
 mod common;
 
 use common::*;

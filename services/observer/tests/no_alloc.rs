@@ -3,6 +3,10 @@
 //!
 //! Counted with a global allocator that tallies the allocations of the current thread only.
 
+// Test code: a failed unwrap is a failed test (clippy.toml covers only `#[test]` and
+// `#[cfg(test)]` code, not an integration test's helpers).
+#![allow(clippy::unwrap_used)]
+
 mod common;
 
 use common::*;

@@ -1,6 +1,10 @@
 //! The observer as a whole: its config, sample gaps, the PWM it is handed, what makes the
 //! offline residuals meaningful, and the background rebuild of the offline reference.
 
+// Test code: a failed unwrap is a failed test (clippy.toml covers only `#[test]` and
+// `#[cfg(test)]` code, not an integration test's helpers).
+#![allow(clippy::unwrap_used)]
+
 mod common;
 
 use common::*;

@@ -1,6 +1,10 @@
 //! Offline and online residuals of a free-air trot against a model-simulated truth: small when
 //! the truth has the observer's parameters, larger when it does not.
 
+// Test code: a failed unwrap is a failed test (clippy.toml covers only `#[test]` and
+// `#[cfg(test)]` code, not an integration test's helpers).
+#![allow(clippy::unwrap_used)]
+
 mod common;
 
 use common::*;

@@ -1,6 +1,10 @@
 //! Stair detection during the ground trot (paper III.A, IV.1): a toe blocked by a riser on the
 //! descending side is flagged inside the window; the floor met at or after touchdown is not.
 
+// Test code: a failed unwrap is a failed test (clippy.toml covers only `#[test]` and
+// `#[cfg(test)]` code, not an integration test's helpers).
+#![allow(clippy::unwrap_used)]
+
 mod common;
 
 use common::*;

@@ -3,6 +3,10 @@
 //! 200 Hz (5 ms steps). The truth's parameters differ slightly from the observer's, as a real
 //! leg's would.
 
+// Test code: a failed unwrap is a failed test (clippy.toml covers only `#[test]` and
+// `#[cfg(test)]` code, not an integration test's helpers).
+#![allow(clippy::unwrap_used)]
+
 mod common;
 
 use common::*;

@@ -17,6 +17,10 @@
 //! tick after its state, so there the world's delay *is* the whole delay), because it pushes a
 //! toe with [`World::set_external_toe_force`] and the harness does not hand out its world.
 
+// Test code: a failed unwrap is a failed test (clippy.toml covers only `#[test]` and
+// `#[cfg(test)]` code, not an integration test's helpers).
+#![allow(clippy::unwrap_used)]
+
 use proprio_bus::{leg_pair, Detection, DetectionKind, GaitId, Mode, Residuals, State};
 use proprio_config::RobotConfig;
 use proprio_gait::GaitConfig;

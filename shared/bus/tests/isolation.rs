@@ -1,5 +1,9 @@
 //! Prefixes keep runs apart, and bad names are refused with a clear error.
 
+// Test code: a failed unwrap is a failed test (clippy.toml covers only `#[test]` and
+// `#[cfg(test)]` code, not an integration test's helpers).
+#![allow(clippy::unwrap_used)]
+
 mod common;
 
 use std::time::Duration;

@@ -6,6 +6,10 @@
 //! Counted with a global allocator that tallies the allocations of the current thread only, so
 //! parallel tests do not interfere.
 
+// Test code: a failed unwrap is a failed test (clippy.toml covers only `#[test]` and
+// `#[cfg(test)]` code, not an integration test's helpers).
+#![allow(clippy::unwrap_used)]
+
 mod common;
 
 use std::cell::Cell;

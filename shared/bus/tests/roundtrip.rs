@@ -1,6 +1,10 @@
 //! Publish/subscribe round trips of every payload type, latest-value semantics, draining and
 //! type checking between peers.
 
+// Test code: a failed unwrap is a failed test (clippy.toml covers only `#[test]` and
+// `#[cfg(test)]` code, not an integration test's helpers).
+#![allow(clippy::unwrap_used)]
+
 mod common;
 
 use common::unique_prefix;

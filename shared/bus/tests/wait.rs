@@ -1,6 +1,10 @@
 //! `Subscriber::wait` in both wake modes. No wall-clock assertions: only that the value
 //! arrived, or that nothing did.
 
+// Test code: a failed unwrap is a failed test (clippy.toml covers only `#[test]` and
+// `#[cfg(test)]` code, not an integration test's helpers).
+#![allow(clippy::unwrap_used)]
+
 mod common;
 
 use std::thread;

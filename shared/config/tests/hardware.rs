@@ -1,5 +1,9 @@
 //! Raw ↔ model mapping of the eight board channels.
 
+// Test code: a failed unwrap is a failed test (clippy.toml covers only `#[test]` and
+// `#[cfg(test)]` code, not an integration test's helpers).
+#![allow(clippy::unwrap_used)]
+
 use proprio_config::{HardwareMap, Joint, MotorMap};
 use proptest::prelude::*;
 

@@ -1,5 +1,9 @@
 //! A command-line flag over a config key goes through the key's own check and is named.
 
+// Test code: a failed unwrap is a failed test (clippy.toml covers only `#[test]` and
+// `#[cfg(test)]` code, not an integration test's helpers).
+#![allow(clippy::unwrap_used)]
+
 use proprio_config::{check_overrides, Check, ConfigError, Validate};
 use std::path::Path;
 

@@ -1,5 +1,9 @@
 //! The shipped robot.toml and the errors of bad ones.
 
+// Test code: a failed unwrap is a failed test (clippy.toml covers only `#[test]` and
+// `#[cfg(test)]` code, not an integration test's helpers).
+#![allow(clippy::unwrap_used)]
+
 use proprio_config::{load, parse, ConfigError, RobotConfig};
 use proprio_model::LegParams;
 use std::path::{Path, PathBuf};

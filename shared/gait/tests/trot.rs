@@ -4,6 +4,10 @@
 //! wider tread trot kept level); the tests here run on the shipped file with the authors' numbers
 //! put back, and check that the shipped file itself builds.
 
+// Test code: a failed unwrap is a failed test (clippy.toml covers only `#[test]` and
+// `#[cfg(test)]` code, not an integration test's helpers).
+#![allow(clippy::unwrap_used)]
+
 use proprio_config::ConfigError;
 use proprio_gait::{GaitConfig, GaitError, Gaits, Leg, Trot, TrotKind};
 use proprio_model::{LegKinematics, LegParams, Vec2};

@@ -2,6 +2,10 @@
 //!
 //! `cargo bench -p proprio-model --bench model`
 
+// Test code: a failed unwrap is a failed test (clippy.toml covers only `#[test]` and
+// `#[cfg(test)]` code, not an integration test's helpers).
+#![allow(clippy::unwrap_used)]
+
 use criterion::{criterion_group, criterion_main, Criterion};
 use proprio_model::{step, Drive, Integrator, LegParams, LegState, ModelKind, Vec2};
 use std::hint::black_box;

@@ -2,6 +2,10 @@
 //! straight from docs/model.md's text (positions by `atan2` and link geometry, velocities by
 //! central differences of positions), and M, G and C are recovered numerically from it.
 
+// Test code: a failed unwrap is a failed test (clippy.toml covers only `#[test]` and
+// `#[cfg(test)]` code, not an integration test's helpers).
+#![allow(clippy::unwrap_used)]
+
 use proprio_model::dynamics::{
     coriolis_matrix, energy, gravity, mass_matrix, mass_matrix_derivative,
 };

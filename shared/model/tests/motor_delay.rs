@@ -1,5 +1,9 @@
 //! Motor model, PD and the actuation delay line.
 
+// Test code: a failed unwrap is a failed test (clippy.toml covers only `#[test]` and
+// `#[cfg(test)]` code, not an integration test's helpers).
+#![allow(clippy::unwrap_used)]
+
 use proprio_model::motor::{clamp_pwm, motor_current, motor_torque, pd, pwm_limit, PdGains};
 use proprio_model::residual::{residual, Residual};
 use proprio_model::{DelayError, DelayLine, LegParams, LegState, Vec2};

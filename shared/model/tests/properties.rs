@@ -1,5 +1,9 @@
 //! Structural properties of the leg model that hold at every state (issue: model tests).
 
+// Test code: a failed unwrap is a failed test (clippy.toml covers only `#[test]` and
+// `#[cfg(test)]` code, not an integration test's helpers).
+#![allow(clippy::unwrap_used)]
+
 use proprio_model::dynamics::{coriolis_matrix, energy, mass_matrix};
 use proprio_model::integrate::acceleration;
 use proprio_model::{

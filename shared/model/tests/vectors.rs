@@ -1,6 +1,10 @@
 //! The reference values of `model-vectors.json` (copied from the project notes into this
 //! crate's test data): M, C, G, J, toe and energy at five states, to 1e-9 relative.
 
+// Test code: a failed unwrap is a failed test (clippy.toml covers only `#[test]` and
+// `#[cfg(test)]` code, not an integration test's helpers).
+#![allow(clippy::unwrap_used)]
+
 use proprio_model::dynamics::{coriolis_matrix, energy, gravity, mass_matrix};
 use proprio_model::{LegKinematics, LegParams, LegState, Mat2, Vec2};
 use serde::Deserialize;

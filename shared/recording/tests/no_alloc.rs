@@ -3,6 +3,10 @@
 //! Counted with the testkit's allocator, which tallies the current thread's allocations only: the
 //! writer thread's serialisation is not counted, as intended.
 
+// Test code: a failed unwrap is a failed test (clippy.toml covers only `#[test]` and
+// `#[cfg(test)]` code, not an integration test's helpers).
+#![allow(clippy::unwrap_used)]
+
 mod common;
 
 use common::*;

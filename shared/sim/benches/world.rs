@@ -3,6 +3,10 @@
 //! per iteration. Criterion's time per iteration T gives 1/T simulated seconds per wall
 //! second.
 
+// Test code: a failed unwrap is a failed test (clippy.toml covers only `#[test]` and
+// `#[cfg(test)]` code, not an integration test's helpers).
+#![allow(clippy::unwrap_used)]
+
 use criterion::{criterion_group, criterion_main, Criterion};
 use proprio_model::motor::{pd, PdGains};
 use proprio_model::{inverse_kinematics, Vec2};

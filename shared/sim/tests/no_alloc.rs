@@ -1,6 +1,10 @@
 //! `World::tick` allocates nothing: counted by a global allocator on the test's own thread,
 //! through contacts with the floor, a riser, an obstacle and the truth events they raise.
 
+// Test code: a failed unwrap is a failed test (clippy.toml covers only `#[test]` and
+// `#[cfg(test)]` code, not an integration test's helpers).
+#![allow(clippy::unwrap_used)]
+
 mod common;
 
 use common::*;

@@ -1,5 +1,8 @@
 //! The shipped scenario files load and run; bad files are refused by key.
 
+// Test code: a failed unwrap is a failed test (clippy.toml covers only `#[test]` and
+// `#[cfg(test)]` code, not an integration test's helpers).
+#![allow(clippy::unwrap_used)]
 // Tests read as "the default scenario, with this changed".
 #![allow(clippy::field_reassign_with_default)]
 

@@ -1,6 +1,9 @@
 //! Truth events from the world: a toe pushed into a riser, an obstacle on one side only,
 //! stairs climbed.
 
+// Test code: a failed unwrap is a failed test (clippy.toml covers only `#[test]` and
+// `#[cfg(test)]` code, not an integration test's helpers).
+#![allow(clippy::unwrap_used)]
 // Tests read as "the default scenario, with this changed".
 #![allow(clippy::field_reassign_with_default)]
 

@@ -1,6 +1,9 @@
 //! The world's contract: determinism, the actuation delay and clamp, the supply, the held
 //! body, and the errors of bad start poses.
 
+// Test code: a failed unwrap is a failed test (clippy.toml covers only `#[test]` and
+// `#[cfg(test)]` code, not an integration test's helpers).
+#![allow(clippy::unwrap_used)]
 // Tests read as "the default scenario, with this changed".
 #![allow(clippy::field_reassign_with_default)]
 

@@ -5,6 +5,10 @@
 //! original frame or nothing, never something else. The frame is also checked in context,
 //! between two intact frames, which must get through regardless.
 
+// Test code: a failed unwrap is a failed test (clippy.toml covers only `#[test]` and
+// `#[cfg(test)]` code, not an integration test's helpers).
+#![allow(clippy::unwrap_used)]
+
 mod common;
 
 use common::{arb_frame, decode_all, encoded};

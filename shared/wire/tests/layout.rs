@@ -3,6 +3,10 @@
 //! The tables are parsed out of `src/lib.rs` and checked against frames the crate encodes, so
 //! editing a layout without its table (or the other way round) fails here.
 
+// Test code: a failed unwrap is a failed test (clippy.toml covers only `#[test]` and
+// `#[cfg(test)]` code, not an integration test's helpers).
+#![allow(clippy::unwrap_used)]
+
 use proprio_wire::{
     encode, Command, CommandFlags, Frame, Hello, Kind, Role, State, Status, MAX_FRAME, MOTORS,
     PROTOCOL_VERSION,

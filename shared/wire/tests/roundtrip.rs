@@ -1,5 +1,9 @@
 //! Every frame of every kind survives encode → decode unchanged, at its documented length.
 
+// Test code: a failed unwrap is a failed test (clippy.toml covers only `#[test]` and
+// `#[cfg(test)]` code, not an integration test's helpers).
+#![allow(clippy::unwrap_used)]
+
 mod common;
 
 use common::{arb_command, arb_frame, arb_hello, arb_state, decode_all, encoded};

@@ -1,5 +1,9 @@
 //! The streaming decoder on real-life byte streams: garbage, arbitrary chunking, random input.
 
+// Test code: a failed unwrap is a failed test (clippy.toml covers only `#[test]` and
+// `#[cfg(test)]` code, not an integration test's helpers).
+#![allow(clippy::unwrap_used)]
+
 mod common;
 
 use common::{arb_frame, arb_noise, decode_all, decode_chunked, encoded};

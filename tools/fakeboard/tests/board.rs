@@ -1,6 +1,10 @@
 //! The pure board in lockstep: physics (PD hold, free fall, actuation delay), watchdog and
 //! arming, sensors (quantisation, determinism), Hello and command echo.
 
+// Test code: a failed unwrap is a failed test (clippy.toml covers only `#[test]` and
+// `#[cfg(test)]` code, not an integration test's helpers).
+#![allow(clippy::unwrap_used)]
+
 mod common;
 
 use common::{arm_and_clear, command, model_of, pd_all, robot, Host};

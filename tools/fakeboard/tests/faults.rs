@@ -2,6 +2,10 @@
 //! exactly consistent, and a host decoder gets exactly the frames the record says arrived
 //! intact — never a corrupted one.
 
+// Test code: a failed unwrap is a failed test (clippy.toml covers only `#[test]` and
+// `#[cfg(test)]` code, not an integration test's helpers).
+#![allow(clippy::unwrap_used)]
+
 mod common;
 
 use std::collections::BTreeMap;

@@ -1,6 +1,10 @@
 //! `Board::tick` allocates nothing after construction, faults and all (docs/design.md
 //! §Real-time rules: "Real-time paths allocate nothing after start-up").
 
+// Test code: a failed unwrap is a failed test (clippy.toml covers only `#[test]` and
+// `#[cfg(test)]` code, not an integration test's helpers).
+#![allow(clippy::unwrap_used)]
+
 mod common;
 
 use common::{arm_and_clear, command, robot};

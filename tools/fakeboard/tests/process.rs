@@ -3,6 +3,10 @@
 //! decoded, the report, and SIGTERM. Guard timeouts only stop a hung test; nothing here
 //! asserts how long anything took.
 
+// Test code: a failed unwrap is a failed test (clippy.toml covers only `#[test]` and
+// `#[cfg(test)]` code, not an integration test's helpers).
+#![allow(clippy::unwrap_used)]
+
 use std::collections::HashMap;
 use std::io::{BufRead, BufReader, Read, Write};
 use std::path::{Path, PathBuf};

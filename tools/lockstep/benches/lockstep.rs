@@ -10,6 +10,10 @@
 //!
 //! `cargo bench -p proprio-lockstep --bench lockstep`
 
+// Test code: a failed unwrap is a failed test (clippy.toml covers only `#[test]` and
+// `#[cfg(test)]` code, not an integration test's helpers).
+#![allow(clippy::unwrap_used)]
+
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion};
 use proprio_behavior::Task;
 use proprio_gait::GaitConfig;

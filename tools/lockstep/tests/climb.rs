@@ -1,6 +1,10 @@
 //! The behavior and the observer together on the simulated world, in lockstep (issue 6): what
 //! the climbing behavior does today, checked against the world's truth.
 
+// Test code: a failed unwrap is a failed test (clippy.toml covers only `#[test]` and
+// `#[cfg(test)]` code, not an integration test's helpers).
+#![allow(clippy::unwrap_used)]
+
 use proprio_behavior::{ChangeReason, Task};
 use proprio_bus::{DetectionKind, Mode};
 use proprio_config::RobotConfig;

@@ -1,6 +1,10 @@
 //! The lockstep harness on the shipped scenarios: standing through the real byte path,
 //! determinism, and every scenario running with sensible truth.
 
+// Test code: a failed unwrap is a failed test (clippy.toml covers only `#[test]` and
+// `#[cfg(test)]` code, not an integration test's helpers).
+#![allow(clippy::unwrap_used)]
+
 use proprio_bus::State;
 use proprio_config::RobotConfig;
 use proprio_gateway::Limits;

@@ -2,6 +2,10 @@
 //! runtime goes through the observer's own `Pairing`, so a board whose motors are off gives
 //! the observer zero PWM here too.
 
+// Test code: a failed unwrap is a failed test (clippy.toml covers only `#[test]` and
+// `#[cfg(test)]` code, not an integration test's helpers).
+#![allow(clippy::unwrap_used)]
+
 use proprio_bus::{BehaviorStatus, GaitId};
 use proprio_config::RobotConfig;
 use proprio_gait::GaitConfig;

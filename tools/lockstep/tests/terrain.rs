@@ -3,6 +3,10 @@
 //! within 4 cm (measured on the default gait: rise within 2.1 cm, run within 3.0 cm;
 //! docs/climb.md §The staircase as felt).
 
+// Test code: a failed unwrap is a failed test (clippy.toml covers only `#[test]` and
+// `#[cfg(test)]` code, not an integration test's helpers).
+#![allow(clippy::unwrap_used)]
+
 use proprio_behavior::Task;
 use proprio_bus::Mode;
 use proprio_config::RobotConfig;

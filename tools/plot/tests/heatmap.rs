@@ -1,5 +1,9 @@
 //! The heat map: its files, its text, its errors.
 
+// Test code: a failed unwrap is a failed test (clippy.toml covers only `#[test]` and
+// `#[cfg(test)]` code, not an integration test's helpers).
+#![allow(clippy::unwrap_used)]
+
 use proprio_plot::{HeatMap, PlotError};
 use std::path::PathBuf;
 

@@ -281,7 +281,11 @@ fn governor() -> Check {
         for cpu in cpus {
             let file = cpu.join("cpufreq/scaling_governor");
             if let Ok(g) = std::fs::read_to_string(&file) {
-                govs.push(format!("{}={}", cpu.file_name().unwrap().to_string_lossy(), g.trim()));
+                govs.push(format!(
+                    "{}={}",
+                    cpu.file_name().unwrap_or_default().to_string_lossy(),
+                    g.trim()
+                ));
             }
         }
     }

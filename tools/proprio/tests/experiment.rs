@@ -1,6 +1,10 @@
 //! `proprio experiment table2` end to end: the built binary on the shipped configs, its JSON
 //! table (Table II's ordering) and the figures it writes.
 
+// Test code: a failed unwrap is a failed test (clippy.toml covers only `#[test]` and
+// `#[cfg(test)]` code, not an integration test's helpers).
+#![allow(clippy::unwrap_used)]
+
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};

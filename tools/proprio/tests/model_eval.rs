@@ -1,6 +1,10 @@
 //! `proprio model eval` end to end: the built binary against the model library and the
 //! reference vectors, at the vectors and at random states of the workspace.
 
+// Test code: a failed unwrap is a failed test (clippy.toml covers only `#[test]` and
+// `#[cfg(test)]` code, not an integration test's helpers).
+#![allow(clippy::unwrap_used)]
+
 use proprio_model::dynamics::{coriolis_matrix, energy, gravity, mass_matrix};
 use proprio_model::{LegKinematics, LegParams, LegState, Mat2, Vec2};
 use serde_json::Value;

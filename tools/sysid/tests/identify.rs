@@ -10,6 +10,10 @@
 //! I1 and Jr enter the model only as their sum (see `proprio_sysid::params`): no data can
 //! tell them apart, so the test checks the sum, and that the report says so.
 
+// Test code: a failed unwrap is a failed test (clippy.toml covers only `#[test]` and
+// `#[cfg(test)]` code, not an integration test's helpers).
+#![allow(clippy::unwrap_used)]
+
 use proprio_config::RobotConfig;
 use proprio_gait::GaitConfig;
 use proprio_sim::Scenario;

@@ -2,6 +2,10 @@
 //! `proprio_recording::Recording` gives exactly the dataset of the run itself, and a recording
 //! whose recorder dropped messages is refused unless gaps are allowed.
 
+// Test code: a failed unwrap is a failed test (clippy.toml covers only `#[test]` and
+// `#[cfg(test)]` code, not an integration test's helpers).
+#![allow(clippy::unwrap_used)]
+
 use proprio_config::RobotConfig;
 use proprio_gait::GaitConfig;
 use proprio_recording::{board_time_ns, Overflow, Recorder, RecorderConfig, Recording};

@@ -2,6 +2,10 @@
 //! leg simulated with the model itself (RK4, 0.1 ms) under PD tracking the ramp, the command
 //! reaching the delay line two ticks after its state (the runtime's link lag), noise-free.
 
+// Test code: a failed unwrap is a failed test (clippy.toml covers only `#[test]` and
+// `#[cfg(test)]` code, not an integration test's helpers).
+#![allow(clippy::unwrap_used)]
+
 use proprio_bus::{Command, State};
 use proprio_gait::{GaitConfig, Leg, SpeedRamp, Trot};
 use proprio_model::motor::pd;
