@@ -33,10 +33,10 @@ use proprio_bus::{
     monotonic_ns, qos, BehaviorStatus, Bus, Command, Mode, Publisher, Residuals, State, Subscriber,
     TerrainEstimate, Topic, Wake,
 };
+use proprio_config::task::{ScenarioTask, TaskKind};
 use proprio_config::RobotConfig;
 use proprio_gait::{GaitConfig, Leg};
 use proprio_rt::Histogram;
-use proprio_sim::{Scenario, TaskKind};
 use std::path::PathBuf;
 use std::sync::atomic::Ordering;
 use std::time::{Duration, Instant};
@@ -69,14 +69,14 @@ pub struct BehaviorArgs {
 }
 
 /// The behavior task a scenario asks for (its `[task]`; climb by default).
-pub fn task_of(scenario: &Scenario) -> Task {
+pub fn task_of(scenario: &ScenarioTask) -> Task {
     let t = &scenario.task;
     match t.kind {
         TaskKind::Climb => Task::Climb,
         TaskKind::FreeSwingRamp => Task::FreeSwingRamp {
             from_strides_per_s: t.from_strides_per_s,
             to_strides_per_s: t.to_strides_per_s,
-            ramp_s: t.ramp_s(&scenario.run),
+            ramp_s: scenario.ramp_s(),
         },
     }
 }
@@ -128,7 +128,7 @@ pub fn run(args: &BehaviorArgs) -> anyhow::Result<()> {
     let robot: RobotConfig = proprio_config::load(&args.robot)?;
     let gait: GaitConfig = proprio_config::load(&args.gait)?;
     let task = match &args.scenario {
-        Some(path) => task_of(&Scenario::load(path)?),
+        Some(path) => task_of(&proprio_config::load::<ScenarioTask>(path)?),
         None => Task::Climb,
     };
     let mut behavior = Behavior::new(&robot, &gait, task).context("cannot build the behavior")?;
@@ -247,9 +247,9 @@ mod tests {
 
     #[test]
     fn task_follows_the_scenario() {
-        let climb = Scenario::parse(Path::new("t.toml"), "").unwrap();
+        let climb: ScenarioTask = proprio_config::parse(Path::new("t.toml"), "").unwrap();
         assert_eq!(task_of(&climb), Task::Climb);
-        let ramp = Scenario::parse(
+        let ramp: ScenarioTask = proprio_config::parse(
             Path::new("t.toml"),
             "[task]\nkind = \"free_swing_ramp\"\nfrom_strides_per_s = 1.5\n\
              to_strides_per_s = 3.0\n[run]\nduration_s = 8.0\n",

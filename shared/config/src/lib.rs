@@ -29,6 +29,7 @@ pub mod cli;
 pub mod dir;
 pub mod hardware;
 pub mod robot;
+pub mod task;
 
 pub use check::Check;
 pub use hardware::{HardwareMap, Joint, MotorMap};

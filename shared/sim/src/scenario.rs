@@ -8,6 +8,8 @@
 //! Every key has a default (listed on each field), so a scenario says only what it changes;
 //! the shipped files spell out every key anyway.
 
+use proprio_config::task::{check_duration, RunLength, ScenarioTask, DEFAULT_DURATION_S};
+pub use proprio_config::task::{TaskKind, TaskSpec, MAX_STRIDES_PER_S};
 use proprio_config::{Check, ConfigError, RobotConfig, Validate};
 use proprio_model::{LegParams, Vec2};
 use serde::{Deserialize, Serialize};
@@ -43,6 +45,12 @@ impl Scenario {
     /// Parses and validates scenario text; `file` names it in errors.
     pub fn parse(file: &Path, text: &str) -> Result<Self, ConfigError> {
         proprio_config::parse(file, text)
+    }
+
+    /// What the behavior reads of this scenario (its `[task]` and the run's length), as it
+    /// would read it from the file.
+    pub fn scenario_task(&self) -> ScenarioTask {
+        ScenarioTask { task: self.task, run: RunLength { duration_s: self.run.duration_s } }
     }
 
     /// The simulated robot's leg parameters: robot.toml's nominal ones with the `[truth]`
@@ -324,49 +332,7 @@ pub struct RunSpec {
 
 impl Default for RunSpec {
     fn default() -> Self {
-        Self { duration_s: 10.0, seed: 0 }
-    }
-}
-
-/// What the robot is asked to do in a `[task]` section.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum TaskKind {
-    /// Walk to the stairs and climb them (the behavior's job); the default.
-    #[default]
-    Climb,
-    /// Trace the ground trot's triangle in free air while the speed ramps (paper II.B: the
-    /// identification data), see `proprio_gait::SpeedRamp`.
-    FreeSwingRamp,
-}
-
-/// `[task]`: what the command source does in this scenario.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct TaskSpec {
-    /// `"climb"` (default) or `"free_swing_ramp"`.
-    pub kind: TaskKind,
-    /// Ramp start speed, strides/s; default 1.0 (free_swing_ramp only).
-    pub from_strides_per_s: f64,
-    /// Ramp end speed, strides/s; default 2.5 (free_swing_ramp only).
-    pub to_strides_per_s: f64,
-    /// Ramp duration, s; default the run's `duration_s` (free_swing_ramp only).
-    pub ramp_s: Option<f64>,
-}
-
-/// Fastest ramp speed a scenario may ask for, strides/s.
-pub const MAX_STRIDES_PER_S: f64 = 20.0;
-
-impl Default for TaskSpec {
-    fn default() -> Self {
-        Self { kind: TaskKind::Climb, from_strides_per_s: 1.0, to_strides_per_s: 2.5, ramp_s: None }
-    }
-}
-
-impl TaskSpec {
-    /// The ramp duration, s: `ramp_s`, else the whole run of `run`.
-    pub fn ramp_s(&self, run: &RunSpec) -> f64 {
-        self.ramp_s.unwrap_or(run.duration_s)
+        Self { duration_s: DEFAULT_DURATION_S, seed: 0 }
     }
 }
 
@@ -460,25 +426,8 @@ impl Validate for Scenario {
             c.fail("link.stall_ms", l.stall_ms, "0 to 3600000 ms");
         }
 
-        if !(self.run.duration_s.is_finite()
-            && self.run.duration_s > 0.0
-            && self.run.duration_s <= 86_400.0)
-        {
-            c.fail("run.duration_s", self.run.duration_s, "> 0 and <= 86400 s");
-        }
-
-        let t = &self.task;
-        for (key, v) in [
-            ("task.from_strides_per_s", t.from_strides_per_s),
-            ("task.to_strides_per_s", t.to_strides_per_s),
-        ] {
-            if !(v.is_finite() && v > 0.0 && v <= MAX_STRIDES_PER_S) {
-                c.fail(key, v, format!("> 0 and <= {MAX_STRIDES_PER_S}"));
-            }
-        }
-        if let Some(r) = t.ramp_s {
-            c.within("task.ramp_s", r, 0.0, 86_400.0);
-        }
+        check_duration(c, self.run.duration_s);
+        self.task.check(c);
     }
 }
 
@@ -496,7 +445,7 @@ mod tests {
         assert_eq!(s.task.kind, TaskKind::Climb);
         assert_eq!(s.task.from_strides_per_s, 1.0);
         assert_eq!(s.task.to_strides_per_s, 2.5);
-        assert_eq!(s.task.ramp_s(&s.run), s.run.duration_s);
+        assert_eq!(s.task.ramp_s(s.run.duration_s), s.run.duration_s);
     }
 
     #[test]
@@ -509,7 +458,12 @@ mod tests {
         assert_eq!(s.task.kind, TaskKind::FreeSwingRamp);
         assert_eq!(s.task.from_strides_per_s, 1.5);
         assert_eq!(s.task.to_strides_per_s, 3.0);
-        assert_eq!(s.task.ramp_s(&s.run), 4.0);
+        assert_eq!(s.task.ramp_s(s.run.duration_s), 4.0);
+        // The behavior reads the same task from the file as from the whole scenario.
+        let text = "[task]\nkind = \"free_swing_ramp\"\n[run]\nduration_s = 8.0\nseed = 2\n";
+        let alone: ScenarioTask = proprio_config::parse(Path::new("t.toml"), text).unwrap();
+        assert_eq!(parse(text).unwrap().scenario_task(), alone);
+        assert_eq!(alone.ramp_s(), 8.0);
     }
 
     #[test]

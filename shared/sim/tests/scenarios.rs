@@ -56,6 +56,16 @@ fn every_shipped_scenario_loads_and_runs_without_nan() {
 }
 
 #[test]
+fn the_behavior_reads_the_same_task_from_every_shipped_scenario() {
+    let dir = config_dir().join("scenarios");
+    for (name, scenario) in shipped() {
+        let alone: proprio_config::task::ScenarioTask =
+            proprio_config::load(dir.join(&name)).unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(alone, scenario.scenario_task(), "{name}");
+    }
+}
+
+#[test]
 fn stairs_scenarios_are_the_ones_described() {
     let stairs = Scenario::load(config_dir().join("scenarios/stairs.toml")).unwrap();
     let s = stairs.world.stairs.unwrap();

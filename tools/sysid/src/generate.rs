@@ -53,7 +53,7 @@ impl RampPd {
             &trot,
             t.from_strides_per_s,
             t.to_strides_per_s,
-            t.ramp_s(&scenario.run),
+            t.ramp_s(scenario.run.duration_s),
         )
         .map_err(|e| SysidError::Settings(e.to_string()))?;
         Ok(Self::new(ramp, params))

@@ -66,7 +66,7 @@ pub(super) fn run_in_process(
     let observer: ObserverConfig = proprio_config::load(&args.services.observer_config)?;
     let gw: GatewayConfig = proprio_config::load(&args.services.gateway_config)?;
     let limits = Limits::from_config(&gw, &robot);
-    let runtime = Runtime::new(&robot, &observer, &gait, task_of(&plan.scenario))
+    let runtime = Runtime::new(&robot, &observer, &gait, task_of(&plan.scenario.scenario_task()))
         .context("cannot build the runtime")?;
     let stalls = HostStalls { rate: args.host_stall_rate, max_ms: args.host_stall_max_ms };
     let timed = Timed { inner: runtime, compute: Histogram::new(), cycles: 0, missed: 0 };
