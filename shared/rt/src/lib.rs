@@ -8,15 +8,16 @@
 //!   so that a Ctrl-C while a service builds is a clean stop; the gateway's e-stop on SIGUSR1.
 //! - [`sched`] — `SCHED_FIFO` for a 1 kHz process, and whether a process has it.
 //! - [`process`] — sending a signal to another process (a child to stop, a gateway to e-stop).
-//!
-//! The host clock the loops stamp and time with, `CLOCK_MONOTONIC` nanoseconds, is
-//! `proprio_bus::monotonic_ns`: the bus's payloads carry it.
+//! - [`clock`] — the host clock, `CLOCK_MONOTONIC` nanoseconds (`proprio_bus::monotonic_ns`,
+//!   whose stamps the bus's payloads carry), and sleeping to an absolute deadline on it.
 
+pub mod clock;
 pub mod latency;
 pub mod process;
 pub mod sched;
 pub mod signals;
 
+pub use clock::{monotonic_ns, sleep_until};
 pub use latency::Histogram;
 pub use process::send_signal;
 pub use signals::{estop_on_sigusr1, stop_on_signals};

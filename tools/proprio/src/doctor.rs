@@ -11,6 +11,7 @@ use anyhow::Context;
 use clap::Args;
 use proprio_config::cli;
 use proprio_gateway::config::GatewayConfig;
+use proprio_rt::clock::{monotonic_ns as now_ns, sleep_until_through_signals};
 use serde::Serialize;
 use std::ffi::CString;
 use std::io::Write;
@@ -380,37 +381,6 @@ fn group_name(gid: u32) -> Option<String> {
     })
 }
 
-/// CLOCK_MONOTONIC now, ns.
-fn now_ns() -> u64 {
-    let mut ts = libc::timespec { tv_sec: 0, tv_nsec: 0 };
-    // SAFETY: clock_gettime(2) writes into `ts`, a valid local.
-    unsafe { libc::clock_gettime(libc::CLOCK_MONOTONIC, &mut ts) };
-    ts.tv_sec as u64 * 1_000_000_000 + ts.tv_nsec as u64
-}
-
-/// Sleeps until CLOCK_MONOTONIC reads `deadline_ns`.
-fn sleep_until(deadline_ns: u64) {
-    let ts = libc::timespec {
-        tv_sec: (deadline_ns / 1_000_000_000) as libc::time_t,
-        tv_nsec: (deadline_ns % 1_000_000_000) as libc::c_long,
-    };
-    loop {
-        // SAFETY: clock_nanosleep(2) reads `ts`; with TIMER_ABSTIME it ignores the remainder
-        // pointer, which may be null.
-        let rc = unsafe {
-            libc::clock_nanosleep(
-                libc::CLOCK_MONOTONIC,
-                libc::TIMER_ABSTIME,
-                &ts,
-                std::ptr::null_mut(),
-            )
-        };
-        if rc != libc::EINTR {
-            return;
-        }
-    }
-}
-
 /// A 1 kHz loop on its own thread for `length`, at SCHED_FIFO `priority` when permitted:
 /// the lateness of each wake-up behind its absolute deadline.
 pub fn measure(length: Duration, priority: i32) -> anyhow::Result<Lateness> {
@@ -427,7 +397,7 @@ pub fn measure(length: Duration, priority: i32) -> anyhow::Result<Lateness> {
             let mut k = 0u64;
             while k < cycles {
                 let deadline = start + k * period_ns;
-                sleep_until(deadline);
+                sleep_until_through_signals(deadline);
                 let late = now_ns().saturating_sub(deadline);
                 late_us.push(late as f64 * 1e-3);
                 // Deadlines that passed meanwhile are not slept for again: they were missed.
