@@ -30,8 +30,8 @@ use crate::{Behavior, ModeChange, Task};
 use anyhow::Context;
 use proprio_bus::status::{self, ChildStatus};
 use proprio_bus::{
-    monotonic_ns, qos, BehaviorStatus, Bus, Command, Mode, Publisher, Residuals, State, Subscriber,
-    TerrainEstimate, Topic, Wake,
+    monotonic_ns, qos, BehaviorStatus, Bus, Command, Mode, Publisher, Queue, Residuals, State,
+    Subscriber, TerrainEstimate, Topic, Wake,
 };
 use proprio_config::task::{ScenarioTask, TaskKind};
 use proprio_config::RobotConfig;
@@ -109,10 +109,8 @@ pub fn trace_change(c: &ModeChange) {
 }
 
 struct Ports {
-    /// Drained: every state in order.
-    states: Subscriber<State>,
-    /// Only wakes the loop (its own `wait` keeps the newest sample alone).
-    wake: Subscriber<State>,
+    /// Every state in order.
+    states: Queue<State>,
     residuals: Subscriber<Residuals>,
     status: Publisher<BehaviorStatus>,
     command: Publisher<Command>,
@@ -136,8 +134,7 @@ pub fn run(args: &BehaviorArgs) -> anyhow::Result<()> {
     // Subscribers that are only drained: no event listener, whose notifications would pile up.
     let polled = Bus::named(&args.prefix, "behavior-queues", Wake::Spin)?;
     let ports = Ports {
-        states: polled.subscriber_with_buffer::<State>(Topic::State, qos::MAX_SUBSCRIBER_BUFFER)?,
-        wake: bus.subscriber_with_buffer::<State>(Topic::State, 1)?,
+        states: Queue::new(&bus, &polled, Topic::State)?,
         residuals: polled.subscriber_with_buffer::<Residuals>(Topic::Residuals, 1)?,
         status: bus.publisher::<BehaviorStatus>(Topic::Behavior)?,
         command: bus.publisher::<Command>(Topic::Command)?,
@@ -167,7 +164,7 @@ pub fn run(args: &BehaviorArgs) -> anyhow::Result<()> {
     while !stopping() {
         let count = ports.states.drain_into(&mut queued)?;
         if count == 0 {
-            ports.wake.wait(Duration::from_millis(20))?;
+            ports.states.wait(Duration::from_millis(20))?;
             continue;
         }
         for s in &queued[..count] {

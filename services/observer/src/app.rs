@@ -31,7 +31,7 @@ use crate::{Observer, ObserverConfig, SAMPLE_PERIOD_S};
 use anyhow::Context;
 use proprio_bus::status::{self, ChildStatus};
 use proprio_bus::{
-    monotonic_ns, qos, BehaviorStatus, Bus, Command, Detection, DetectionKind, Publisher,
+    monotonic_ns, qos, BehaviorStatus, Bus, Command, Detection, DetectionKind, Publisher, Queue,
     Residuals, State, Subscriber, Topic, Wake,
 };
 use proprio_config::RobotConfig;
@@ -93,39 +93,6 @@ struct Counters {
     offline_valid: u64,
     online_valid: u64,
     detections_total: u64,
-}
-
-/// A topic read in order: `data` queues every sample (up to the subscriber's buffer) and is
-/// drained; `wake` only sleeps until the next one arrives. (A subscriber's own `wait` returns
-/// the newest sample and drops older ones; two subscribers of one topic each get every sample.)
-struct Queue<T: proprio_bus::Payload> {
-    wake: Subscriber<T>,
-    data: Subscriber<T>,
-}
-
-impl<T: proprio_bus::Payload> Queue<T> {
-    fn new(events: &Bus, polled: &Bus, topic: Topic) -> Result<Self, proprio_bus::BusError> {
-        Ok(Self {
-            wake: events.subscriber_with_buffer::<T>(topic, 1)?,
-            data: polled.subscriber_with_buffer::<T>(topic, qos::MAX_SUBSCRIBER_BUFFER)?,
-        })
-    }
-
-    /// Calls `f` with every queued sample, oldest first; returns how many.
-    fn drain(&self, f: impl FnMut(T)) -> Result<usize, proprio_bus::BusError> {
-        self.data.drain(f)
-    }
-
-    /// The queued samples copied into `buf`, oldest first; returns how many.
-    fn drain_into(&self, buf: &mut [T]) -> Result<usize, proprio_bus::BusError> {
-        self.data.drain_into(buf)
-    }
-
-    /// Sleeps until a sample arrives (or one arrived since the last wait), a signal, or
-    /// `timeout`.
-    fn wait(&self, timeout: Duration) -> Result<(), proprio_bus::BusError> {
-        self.wake.wait(timeout).map(|_| ())
-    }
 }
 
 struct Ports {

@@ -16,7 +16,7 @@
 //! ```
 //!
 //! Modules: [`payload`] (message types), [`names`] (topics and service names), [`bus`] (the
-//! per-process handle and its settings), [`pubsub`] (the ports), [`clock`] (the shared clock),
+//! per-process handle and its settings), [`pubsub`] (the ports), [`queue`] (a topic read in order, every sample), [`clock`] (the shared clock),
 //! [`error`]; beside the bus, [`status`] (what a child process tells its supervisor: ready, its
 //! pseudo-terminal, a fall) and [`finite`] (JSON numbers for the serde derives).
 
@@ -28,6 +28,7 @@ pub mod names;
 pub mod observer;
 pub mod payload;
 pub mod pubsub;
+pub mod queue;
 pub mod status;
 pub mod terrain;
 
@@ -44,6 +45,7 @@ pub use payload::{
     LEG_FL, LEG_FR, LEG_RL, LEG_RR, NUM_LEGS, NUM_MOTORS,
 };
 pub use pubsub::{Payload, Publisher, Subscriber};
+pub use queue::Queue;
 pub use status::ChildStatus;
 pub use terrain::{TerrainEstimate, TERRAIN_STEPS};
 
