@@ -4,6 +4,10 @@
 //! names the motor. Each test has its own scratch directory (removed also when it fails) and
 //! its own board; none uses the bus.
 
+// Test code: a failed unwrap is a failed test (clippy.toml covers only `#[test]` and
+// `#[cfg(test)]` code, not an integration test's helpers).
+#![allow(clippy::unwrap_used)]
+
 mod common;
 
 use common::{config, proprio, read_line_starting, realtime_slot, Proc, TempDir};

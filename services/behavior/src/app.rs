@@ -30,13 +30,13 @@ use crate::{Behavior, ModeChange, Task};
 use anyhow::Context;
 use proprio_bus::status::{self, ChildStatus};
 use proprio_bus::{
-    monotonic_ns, qos, BehaviorStatus, Bus, Command, Mode, Publisher, Residuals, State, Subscriber,
-    TerrainEstimate, Topic, Wake,
+    monotonic_ns, qos, BehaviorStatus, Bus, Command, Mode, Publisher, Queue, Residuals, State,
+    Subscriber, TerrainEstimate, Topic, Wake,
 };
+use proprio_config::task::{ScenarioTask, TaskKind};
 use proprio_config::RobotConfig;
 use proprio_gait::{GaitConfig, Leg};
 use proprio_rt::Histogram;
-use proprio_sim::{Scenario, TaskKind};
 use std::path::PathBuf;
 use std::sync::atomic::Ordering;
 use std::time::{Duration, Instant};
@@ -69,14 +69,14 @@ pub struct BehaviorArgs {
 }
 
 /// The behavior task a scenario asks for (its `[task]`; climb by default).
-pub fn task_of(scenario: &Scenario) -> Task {
+pub fn task_of(scenario: &ScenarioTask) -> Task {
     let t = &scenario.task;
     match t.kind {
         TaskKind::Climb => Task::Climb,
         TaskKind::FreeSwingRamp => Task::FreeSwingRamp {
             from_strides_per_s: t.from_strides_per_s,
             to_strides_per_s: t.to_strides_per_s,
-            ramp_s: t.ramp_s(&scenario.run),
+            ramp_s: scenario.ramp_s(),
         },
     }
 }
@@ -109,10 +109,8 @@ pub fn trace_change(c: &ModeChange) {
 }
 
 struct Ports {
-    /// Drained: every state in order.
-    states: Subscriber<State>,
-    /// Only wakes the loop (its own `wait` keeps the newest sample alone).
-    wake: Subscriber<State>,
+    /// Every state in order.
+    states: Queue<State>,
     residuals: Subscriber<Residuals>,
     status: Publisher<BehaviorStatus>,
     command: Publisher<Command>,
@@ -128,7 +126,7 @@ pub fn run(args: &BehaviorArgs) -> anyhow::Result<()> {
     let robot: RobotConfig = proprio_config::load(&args.robot)?;
     let gait: GaitConfig = proprio_config::load(&args.gait)?;
     let task = match &args.scenario {
-        Some(path) => task_of(&Scenario::load(path)?),
+        Some(path) => task_of(&proprio_config::load::<ScenarioTask>(path)?),
         None => Task::Climb,
     };
     let mut behavior = Behavior::new(&robot, &gait, task).context("cannot build the behavior")?;
@@ -136,8 +134,7 @@ pub fn run(args: &BehaviorArgs) -> anyhow::Result<()> {
     // Subscribers that are only drained: no event listener, whose notifications would pile up.
     let polled = Bus::named(&args.prefix, "behavior-queues", Wake::Spin)?;
     let ports = Ports {
-        states: polled.subscriber_with_buffer::<State>(Topic::State, qos::MAX_SUBSCRIBER_BUFFER)?,
-        wake: bus.subscriber_with_buffer::<State>(Topic::State, 1)?,
+        states: Queue::new(&bus, &polled, Topic::State)?,
         residuals: polled.subscriber_with_buffer::<Residuals>(Topic::Residuals, 1)?,
         status: bus.publisher::<BehaviorStatus>(Topic::Behavior)?,
         command: bus.publisher::<Command>(Topic::Command)?,
@@ -167,7 +164,7 @@ pub fn run(args: &BehaviorArgs) -> anyhow::Result<()> {
     while !stopping() {
         let count = ports.states.drain_into(&mut queued)?;
         if count == 0 {
-            ports.wake.wait(Duration::from_millis(20))?;
+            ports.states.wait(Duration::from_millis(20))?;
             continue;
         }
         for s in &queued[..count] {
@@ -247,9 +244,9 @@ mod tests {
 
     #[test]
     fn task_follows_the_scenario() {
-        let climb = Scenario::parse(Path::new("t.toml"), "").unwrap();
+        let climb: ScenarioTask = proprio_config::parse(Path::new("t.toml"), "").unwrap();
         assert_eq!(task_of(&climb), Task::Climb);
-        let ramp = Scenario::parse(
+        let ramp: ScenarioTask = proprio_config::parse(
             Path::new("t.toml"),
             "[task]\nkind = \"free_swing_ramp\"\nfrom_strides_per_s = 1.5\n\
              to_strides_per_s = 3.0\n[run]\nduration_s = 8.0\n",

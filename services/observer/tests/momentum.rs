@@ -1,8 +1,13 @@
 //! The momentum observer recovers a constant external toe force applied to the simulated truth.
 
+// Test code: a failed unwrap is a failed test (clippy.toml covers only `#[test]` and
+// `#[cfg(test)]` code, not an integration test's helpers).
+#![allow(clippy::unwrap_used)]
+
 mod common;
 
 use common::*;
+use proprio_bus::leg_pair;
 use proprio_gait::Trot;
 use proprio_model::Vec2;
 use proprio_observer::Observer;
@@ -28,7 +33,7 @@ fn recover(force: Vec2) -> (f64, f64) {
     let samples = ((START + LENGTH + 0.1) / DT) as u64;
     run_trot(&mut observer, &mut truth, &driver, samples, &push, |k, r, _, _| {
         let t = k as f64 * DT;
-        let est = |l: usize| Vec2::new(r.toe_force[2 * l], r.toe_force[2 * l + 1]);
+        let est = |l: usize| Vec2::from(leg_pair(&r.toe_force, l));
         if t < 1.0 {
             return;
         }

@@ -17,13 +17,16 @@
 //! tick after its state, so there the world's delay *is* the whole delay), because it pushes a
 //! toe with [`World::set_external_toe_force`] and the harness does not hand out its world.
 
-use proprio_bus::{Detection, DetectionKind, GaitId, Mode, Residuals, State};
+// Test code: a failed unwrap is a failed test (clippy.toml covers only `#[test]` and
+// `#[cfg(test)]` code, not an integration test's helpers).
+#![allow(clippy::unwrap_used)]
+
+use proprio_bus::{leg_pair, Detection, DetectionKind, GaitId, Mode, Residuals, State};
 use proprio_config::RobotConfig;
 use proprio_gait::GaitConfig;
-use proprio_gateway::Limits;
-use proprio_lockstep::{Controller, Harness, ScheduledTrot, TrotSchedule};
+use proprio_lockstep::{Controller, Harness, Limits, ScheduledTrot, TrotSchedule};
 use proprio_model::motor::{clamp_pwm, pwm_limit};
-use proprio_model::{Mat2, Vec2};
+use proprio_model::Vec2;
 use proprio_observer::config::ModelChoice;
 use proprio_observer::{Observer, ObserverConfig};
 use proprio_sim::{ObstacleSpec, Scenario, SensorSpec, Side, TickOutput, TruthSpec, World};
@@ -281,8 +284,8 @@ fn push_and_estimate_gain(
             }
             // Leg frame = world frame rotated by the body pitch (0: the body is held level).
             let pitch = out.body.pitch;
-            let rot = Mat2::new(pitch.cos(), -pitch.sin(), pitch.sin(), pitch.cos());
-            let est = |l: usize| rot * Vec2::new(r.toe_force[2 * l], r.toe_force[2 * l + 1]);
+            let rot = proprio_model::pitch_rotation(pitch);
+            let est = |l: usize| rot * Vec2::from(leg_pair(&r.toe_force, l));
             // The estimate at state t lags the force: the push acts on the tick after t.
             if (start + SETTLE..start + LENGTH).contains(&t) {
                 let truth_leg = rot.transpose() * out.toes[leg].force;

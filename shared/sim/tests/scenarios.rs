@@ -1,5 +1,8 @@
 //! The shipped scenario files load and run; bad files are refused by key.
 
+// Test code: a failed unwrap is a failed test (clippy.toml covers only `#[test]` and
+// `#[cfg(test)]` code, not an integration test's helpers).
+#![allow(clippy::unwrap_used)]
 // Tests read as "the default scenario, with this changed".
 #![allow(clippy::field_reassign_with_default)]
 
@@ -49,6 +52,16 @@ fn every_shipped_scenario_loads_and_runs_without_nan() {
             assert!(standing.fell().is_none(), "{name}: {:?}", standing.fell());
             assert!(standing.output().toes.iter().all(|t| t.kind == ContactKind::Floor));
         }
+    }
+}
+
+#[test]
+fn the_behavior_reads_the_same_task_from_every_shipped_scenario() {
+    let dir = config_dir().join("scenarios");
+    for (name, scenario) in shipped() {
+        let alone: proprio_config::task::ScenarioTask =
+            proprio_config::load(dir.join(&name)).unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(alone, scenario.scenario_task(), "{name}");
     }
 }
 

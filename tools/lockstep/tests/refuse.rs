@@ -3,6 +3,10 @@
 //! first front bound's toes are held by the riser's face at the end of their swing; the climb
 //! gives the bound up, stands in front of the riser and stays standing.
 
+// Test code: a failed unwrap is a failed test (clippy.toml covers only `#[test]` and
+// `#[cfg(test)]` code, not an integration test's helpers).
+#![allow(clippy::unwrap_used)]
+
 use proprio_behavior::{ChangeReason, Task};
 use proprio_bus::Mode;
 use proprio_config::RobotConfig;
