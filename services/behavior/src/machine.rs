@@ -61,15 +61,11 @@ pub enum ChangeReason {
     /// `climb_attempts` times in a row: the riser is out of reach.
     #[serde(rename = "riser out of reach")]
     RiserOutOfReach,
-    /// The front pair got up, but the step felt higher than `max_rise`: the rear pair would
-    /// not follow.
-    #[serde(rename = "rise above the reach")]
-    RiseAboveReach,
 }
 
 impl ChangeReason {
     /// Every reason.
-    pub const ALL: [ChangeReason; 11] = [
+    pub const ALL: [ChangeReason; 10] = [
         ChangeReason::Stood,
         ChangeReason::StairContact,
         ChangeReason::Obstacle,
@@ -80,7 +76,6 @@ impl ChangeReason {
         ChangeReason::TreadTrotTime,
         ChangeReason::ExitDistanceTrotted,
         ChangeReason::RiserOutOfReach,
-        ChangeReason::RiseAboveReach,
     ];
 
     /// The reason in words, as traced and written.
@@ -96,7 +91,6 @@ impl ChangeReason {
             ChangeReason::TreadTrotTime => "tread trot time",
             ChangeReason::ExitDistanceTrotted => "exit distance trotted",
             ChangeReason::RiserOutOfReach => "riser out of reach",
-            ChangeReason::RiseAboveReach => "rise above the reach",
         }
     }
 }
@@ -464,11 +458,8 @@ impl Behavior {
                             } else if self.climbing_bound {
                                 self.failed_climbs += 1;
                             }
-                            let rise = self.terrain.estimate(on).and_then(|e| e.rise);
                             if self.failed_climbs >= c.climb_attempts {
                                 self.change(t, Mode::Refused, ChangeReason::RiserOutOfReach, None);
-                            } else if on > before && rise.is_some_and(|r| r > c.max_rise) {
-                                self.change(t, Mode::Refused, ChangeReason::RiseAboveReach, None);
                             } else {
                                 self.change(t, Mode::TreadTrot, ChangeReason::FrontPairUp, None);
                             }

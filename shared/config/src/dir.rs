@@ -47,6 +47,10 @@ pub const BUILT_IN: &[(&str, &str)] = &[
         include_str!("../../../config/scenarios/free-swing-ramp.toml"),
     ),
     ("survey/default.toml", include_str!("../../../config/survey/default.toml")),
+    (
+        "survey/risers-above-reach.toml",
+        include_str!("../../../config/survey/risers-above-reach.toml"),
+    ),
 ];
 
 /// How the configuration directory was chosen.

@@ -219,7 +219,6 @@ impl Validate for ClimbConfig {
         c.within("climb.rear_deeper", self.rear_deeper, 0.0, 0.1);
         c.within("climb.approach_reach", self.approach_reach, 0.0, 0.1);
         c.within("climb.nosing_margin", self.nosing_margin, 0.0, 0.2);
-        c.within("climb.max_rise", self.max_rise, 0.01, 1.0);
         c.within("climb.climb_attempts", f64::from(self.climb_attempts), 1.0, 100.0);
         c.within("climb.over_riser_min", self.over_riser_min, -0.1, 0.1);
         c.within("climb.riser_behind_max", self.riser_behind_max, 0.0, 0.3);
@@ -334,9 +333,6 @@ pub struct ClimbConfig {
     /// edge. Only the swing is placed so (a standing toe held off the edge pushes the body
     /// back, the odometry following it); 0 turns the placement off.
     pub nosing_margin: f64,
-    /// The highest step the climb goes on with, m: a front landing that felt a higher rise
-    /// ends the climb standing (mode `refused`), the rear pair not following.
-    pub max_rise: f64,
     /// Front bounds for a riser contact that in a row land back on the tread they left before
     /// the climb stands and refuses the riser (mode `refused`).
     pub climb_attempts: u32,

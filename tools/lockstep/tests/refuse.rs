@@ -2,6 +2,10 @@
 //! with its risers raised to 0.24 m, above what the legs reach, from three start distances. The
 //! first front bound's toes are held by the riser's face at the end of their swing; the climb
 //! gives the bound up, stands in front of the riser and stays standing.
+//!
+//! With the default `climb.approach_reach` of 0 the body's front meets a riser this high in the
+//! ground trot, before any bound (docs/climb.md §Trot to the stairs): the test trots with the
+//! toes 5 cm ahead, as a gait for such stairs would.
 
 // Test code: a failed unwrap is a failed test (clippy.toml covers only `#[test]` and
 // `#[cfg(test)]` code, not an integration test's helpers).
@@ -22,6 +26,8 @@ fn config(name: &str) -> PathBuf {
 #[test]
 fn a_riser_above_the_reach_is_refused_standing_in_front_of_it() {
     let robot: RobotConfig = proprio_config::load(config("robot.toml")).unwrap();
+    let mut gait: proprio_gait::GaitConfig = proprio_config::load(config("gait.toml")).unwrap();
+    gait.climb.approach_reach = 0.05;
     for start in [0.6, 1.0, 1.6] {
         let mut scenario = Scenario::load(config("scenarios/stairs.toml")).unwrap();
         let stairs = scenario.world.stairs.as_mut().expect("stairs.toml has stairs");
@@ -29,7 +35,7 @@ fn a_riser_above_the_reach_is_refused_standing_in_front_of_it() {
         let runtime = Runtime::new(
             &robot,
             &proprio_config::load(config("observer.toml")).unwrap(),
-            &proprio_config::load(config("gait.toml")).unwrap(),
+            &gait,
             Task::Climb,
         )
         .unwrap();
