@@ -240,7 +240,11 @@ fn state_with_toe(robot: &RobotConfig, gait: &GaitConfig, ms: u64, leg: Leg, toe
 /// A behavior in the tread trot after its first front bound, `tread_trot_min_ms` into it: the
 /// behavior, its next board time (ms) and its detections so far.
 fn in_tread_trot(robot: &RobotConfig, gait: &GaitConfig) -> (Behavior, u64, u64) {
-    let mut b = Behavior::new(robot, gait, Task::Climb).unwrap();
+    // These toes never move: the first riser would hold them, and the climb refuse it
+    // (`a_first_bound_whose_toes_stay_at_the_riser_is_refused`). Off here.
+    let mut unheld = gait.clone();
+    unheld.climb.over_riser_min = -0.1;
+    let mut b = Behavior::new(robot, &unheld, Task::Climb).unwrap();
     let quiet = |total| detection(DetectionKind::Touchdown, Leg::FrontLeft, total, 0.0);
     let mut ms = 0;
     while b.mode() != Mode::Trot {
@@ -316,4 +320,42 @@ fn a_toe_stopped_behind_its_hip_swings_higher_for_a_while_and_only_that_leg() {
     }
     assert!(higher > 50, "the reflexed swing went higher in {higher} cycles");
     assert_eq!(after, 0, "the reflex outlived elevator_ms in {after} cycles");
+}
+
+/// The front toes still where the riser stopped them at the end of the first bound's swing:
+/// the riser held them, the climb refuses it before the extension and stands for good.
+#[test]
+fn a_first_bound_whose_toes_stay_at_the_riser_is_refused() {
+    let (robot, gait) = configs();
+    let mut b = Behavior::new(&robot, &gait, Task::Climb).unwrap();
+    let quiet = |total| detection(DetectionKind::Touchdown, Leg::FrontLeft, total, 0.0);
+    let mut ms = 0;
+    while b.mode() != Mode::Trot {
+        b.step(&state(&robot, &gait, ms), &quiet(0), 0);
+        ms += 1;
+    }
+    b.step(&state(&robot, &gait, ms), &detection(DetectionKind::Stair, Leg::FrontLeft, 1, 0.0), 0);
+    assert_eq!(b.mode(), Mode::BoundFront);
+    let c = gait.climb.bound_front;
+    let swing_end = ms + (c.gather_ms + c.push_ms + c.retract_ms + c.swing_ms) as u64;
+    let mut changes = Vec::new();
+    for _ in 0..3000 {
+        ms += 1;
+        let out = b.step(&state(&robot, &gait, ms), &quiet(1), 0);
+        changes.extend(out.change);
+        if b.mode() != Mode::BoundFront {
+            break;
+        }
+    }
+    assert_eq!(b.mode(), Mode::Refused);
+    let last = changes.last().unwrap();
+    assert_eq!((last.from, last.reason), (Mode::BoundFront, ChangeReason::RiserOutOfReach));
+    // At the end of the swing, not at the bound's end.
+    assert!(ms.abs_diff(swing_end) <= 2, "refused at {ms} ms, the swing ended at {swing_end}");
+    // And for good: it stands.
+    for _ in 0..1000 {
+        ms += 1;
+        b.step(&state(&robot, &gait, ms), &quiet(1), 0);
+    }
+    assert_eq!(b.mode(), Mode::Refused);
 }
