@@ -546,7 +546,9 @@ mod tests {
             .into_iter()
             .map(|name| ChildSpec {
                 stop_first: name == "b",
-                ..ChildSpec::new(name, vec!["-c".into(), "sleep 5".into()])
+                // `exec`: the signal reaches the sleep itself. A shell waiting on a child
+                // defers SIGINT until the child ends, which raced the stop's grace period.
+                ..ChildSpec::new(name, vec!["-c".into(), "exec sleep 30".into()])
             })
             .collect();
         let mut kids: Vec<Service> = specs
