@@ -325,10 +325,11 @@ mod tests {
 
     #[test]
     fn codes_round_trip() {
-        for code in 0..=7 {
+        for code in 0..=8 {
             assert_eq!(Mode::from_code(code).map(Mode::code), Some(code));
         }
-        assert_eq!(Mode::from_code(8), None);
+        assert_eq!(Mode::from_code(9), None);
+        assert!(Mode::Done.is_final() && Mode::Refused.is_final() && !Mode::Exit.is_final());
         for code in 0..=3 {
             assert_eq!(GaitId::from_code(code).map(GaitId::code), Some(code));
             assert_eq!(DetectionKind::from_code(code).map(DetectionKind::code), Some(code));
