@@ -16,7 +16,7 @@ use proprio_wire::{Decoder, Frame, Status};
 use serde_json::Value;
 use std::io::{BufRead, BufReader, Read};
 use std::path::{Path, PathBuf};
-use std::process::{ChildStdout, Output, Stdio};
+use std::process::{ChildStdout, Command, Output, Stdio};
 use std::time::Duration;
 
 /// The robot held in the air, every leg at rest hanging straight down (model angle zero, the
@@ -63,12 +63,7 @@ fn calibrate(dir: &TempDir, wiring: &str) -> (Output, Value) {
     let scenario = scenario(dir, wiring);
     for _ in 0..3 {
         let b = board(&scenario);
-        let out = proprio()
-            .args(["calibrate", "--json", "--port", &b.pty])
-            .arg("--robot")
-            .arg(config("robot.toml"))
-            .arg("--gateway-config")
-            .arg(config("gateway.toml"))
+        let out = calibrate_cmd(&["--json", "--port", &b.pty])
             .arg("--out")
             .arg(dir.path("fragment.toml"))
             .output()
@@ -83,6 +78,15 @@ fn calibrate(dir: &TempDir, wiring: &str) -> (Output, Value) {
         return (out, v);
     }
     panic!("three runs in a row were cut short by the board's watchdog");
+}
+
+/// `proprio calibrate ARGS` with the repository's robot.toml and gateway.toml.
+fn calibrate_cmd(args: &[&str]) -> Command {
+    let mut cmd = proprio();
+    cmd.arg("calibrate").args(args);
+    cmd.arg("--robot").arg(config("robot.toml"));
+    cmd.arg("--gateway-config").arg(config("gateway.toml"));
+    cmd
 }
 
 fn stderr(out: &Output) -> String {
@@ -199,15 +203,7 @@ fn the_pulse_is_bounded_and_the_flag_named() {
     // A fragment that could not be written is refused before the port is opened.
     let dir = TempDir::new("calibrate-out");
     for out in [dir.path("no-such-dir/map.toml"), dir.0.clone()] {
-        let out = proprio()
-            .args(["calibrate", "--port", "/dev/null", "--out"])
-            .arg(&out)
-            .arg("--robot")
-            .arg(config("robot.toml"))
-            .arg("--gateway-config")
-            .arg(config("gateway.toml"))
-            .output()
-            .unwrap();
+        let out = calibrate_cmd(&["--port", "/dev/null"]).arg("--out").arg(&out).output().unwrap();
         let e = stderr(&out);
         assert!(!out.status.success(), "{e}");
         assert!(e.contains("--out") && !e.contains("serial port"), "{e}");
@@ -264,14 +260,8 @@ fn an_interrupted_calibrate_leaves_the_board_disarmed() {
         let b = board_with(&scenario, &["--board-timeout-ms", "60000"]);
         // Long pulses: the signal lands while channel 2 is driven (420 ms armed from its first
         // armed command, which is written before calibrate says `pulsing channel 2`).
-        let mut cmd = proprio();
-        cmd.args(["calibrate", "--pulse-ms", "200", "--port", &b.pty])
-            .arg("--robot")
-            .arg(config("robot.toml"))
-            .arg("--gateway-config")
-            .arg(config("gateway.toml"))
-            .stdout(Stdio::null())
-            .stderr(Stdio::piped());
+        let mut cmd = calibrate_cmd(&["--pulse-ms", "200", "--port", &b.pty]);
+        cmd.stdout(Stdio::null()).stderr(Stdio::piped());
         let mut p = Proc::spawn("calibrate", cmd);
         let stderr = p.child.stderr.take().unwrap();
         let mut lines = BufReader::new(stderr).lines();
@@ -306,14 +296,7 @@ fn an_interrupted_calibrate_leaves_the_board_disarmed() {
 fn no_board_on_the_port_is_a_clear_error() {
     let (_master, slave) = serialport::TTYPort::pair().unwrap();
     let pty = serialport::SerialPort::name(&slave).unwrap();
-    let out = proprio()
-        .args(["calibrate", "--port", &pty])
-        .arg("--robot")
-        .arg(config("robot.toml"))
-        .arg("--gateway-config")
-        .arg(config("gateway.toml"))
-        .output()
-        .unwrap();
+    let out = calibrate_cmd(&["--port", &pty]).output().unwrap();
     let e = stderr(&out);
     assert!(!out.status.success(), "{e}");
     assert!(e.contains(&format!("no hello from a motor board on {pty}")), "{e}");

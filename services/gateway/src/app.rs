@@ -244,16 +244,8 @@ fn serve(
             hello_sent = now;
             hellos += 1;
         }
-        let n = match port.read(&mut buf) {
+        let n = match read_some(port, &mut buf) {
             Ok(n) => n,
-            Err(e)
-                if matches!(
-                    e.kind(),
-                    ErrorKind::TimedOut | ErrorKind::WouldBlock | ErrorKind::Interrupted
-                ) =>
-            {
-                0
-            }
             Err(e) => return Ok(Ended::PortLost(e)),
         };
         let mut failure: Option<anyhow::Result<Ended>> = None;
@@ -366,5 +358,22 @@ fn serve(
             ports.health.send(link.health(true))?;
             next_health = now + health_every;
         }
+    }
+}
+
+/// One read of the serial port: the bytes that came, 0 when none came within its timeout (or
+/// the read was interrupted by a signal); an error only when the port itself failed.
+pub fn read_some(port: &mut impl Read, buf: &mut [u8]) -> std::io::Result<usize> {
+    match port.read(buf) {
+        Ok(n) => Ok(n),
+        Err(e)
+            if matches!(
+                e.kind(),
+                ErrorKind::TimedOut | ErrorKind::WouldBlock | ErrorKind::Interrupted
+            ) =>
+        {
+            Ok(0)
+        }
+        Err(e) => Err(e),
     }
 }

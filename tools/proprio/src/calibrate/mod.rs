@@ -28,13 +28,14 @@ use decide::{
 use proprio_bus::{monotonic_ns, Command as BusCommand};
 use proprio_config::hardware::{Joint, MotorMap};
 use proprio_config::{cli, HardwareMap, RobotConfig};
+use proprio_gateway::app::read_some;
 use proprio_gateway::link::{Inbound, Limits, Link};
 use proprio_gateway::GatewayConfig;
 use proprio_wire::{Status, MAX_FRAME};
 use serde::Serialize;
 use serialport::{SerialPort, TTYPort};
 use std::f64::consts::PI;
-use std::io::{ErrorKind, Read, Write};
+use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
@@ -281,18 +282,8 @@ impl Board {
                     seq.channel()
                 );
             }
-            let n = match self.port.read(&mut buf) {
-                Ok(n) => n,
-                Err(e)
-                    if matches!(
-                        e.kind(),
-                        ErrorKind::TimedOut | ErrorKind::WouldBlock | ErrorKind::Interrupted
-                    ) =>
-                {
-                    0
-                }
-                Err(e) => return Err(e).context("the board's serial port failed"),
-            };
+            let n =
+                read_some(&mut self.port, &mut buf).context("the board's serial port failed")?;
             if n == 0 {
                 continue;
             }
@@ -368,12 +359,8 @@ impl Board {
         let mut buf = [0u8; 512];
         let mut off_seen = false;
         while Instant::now() < end && !off_seen && !stop.load(Ordering::Relaxed) {
-            let n = match self.port.read(&mut buf) {
-                Ok(n) => n,
-                Err(e) if matches!(e.kind(), ErrorKind::TimedOut | ErrorKind::WouldBlock) => 0,
-                Err(e) if e.kind() == ErrorKind::Interrupted => 0,
-                Err(e) => return Err(e).context("the board's serial port failed"),
-            };
+            let n =
+                read_some(&mut self.port, &mut buf).context("the board's serial port failed")?;
             let mut states = 0;
             self.link.feed(&buf[..n], monotonic_ns(), |_, inbound| {
                 if let Inbound::State(s) = inbound {
