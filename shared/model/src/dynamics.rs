@@ -9,15 +9,24 @@
 //! `V = −Σ_i (m1·g_b·c_ui + m2·g_b·c_li)`.
 
 use crate::friction;
-use crate::kinematics::{LegCurvature, LegKinematics};
+use crate::kinematics::{cross, LegCurvature, LegKinematics};
 use crate::{gravity_in_leg_frame, LegParams, LegState, Mat2, Vec2};
 
 /// Mass matrix `M(θ)`: symmetric positive definite.
 pub fn mass_matrix(p: &LegParams, k: &LegKinematics) -> Mat2 {
+    mass_matrix_with(p, k, &lower_com_jacobians(p, k))
+}
+
+/// The two lower links' centre Jacobians `J_ci`, which the mass matrix, the Coriolis vector
+/// and gravity all use: a forward-dynamics evaluation computes them once.
+fn lower_com_jacobians(p: &LegParams, k: &LegKinematics) -> [Mat2; 2] {
+    [k.lower_com_jacobian(p, 0), k.lower_com_jacobian(p, 1)]
+}
+
+fn mass_matrix_with(p: &LegParams, k: &LegKinematics, jc: &[Mat2; 2]) -> Mat2 {
     let iu = p.upper_inertia_about_hip();
     let mut m = Mat2::new(iu, 0.0, 0.0, iu);
-    for i in 0..2 {
-        let jc = k.lower_com_jacobian(p, i);
+    for (i, jc) in jc.iter().enumerate() {
         m += p.m2 * jc.transpose() * jc + p.i2 * k.dbeta[i] * k.dbeta[i].transpose();
     }
     m
@@ -50,6 +59,35 @@ pub fn coriolis_matrix(p: &LegParams, k: &LegKinematics, dtheta: Vec2) -> Mat2 {
     coriolis_from_derivative(&mass_matrix_derivative(p, k), dtheta)
 }
 
+/// The Coriolis and centrifugal torques `C(θ, θ̇)·θ̇` of the forward dynamics, without the
+/// matrix: for `T = ½·Σ_i (m2·|ċ_i|² + I2·β̇_i²) + ½·I_u·|θ̇|²`, Lagrange's equations give
+/// `C·θ̇ = Σ_i m2·J_ciᵀ·(θ̇ᵀ·∇²c_i·θ̇) + I2·∇β_i·(θ̇ᵀ·∇²β_i·θ̇)` (the upper links turn about
+/// the hip and add none). The quadratic forms are the velocity parts of the accelerations:
+/// with `φ̇ = (θ̇0 + θ̇1)/2`, `ψ̇ = (θ̇0 − θ̇1)/2`, the toe's is
+/// `P̈_v = (r''·ψ̇² − r·φ̇²)·u(φ) + 2·r'·ψ̇·φ̇·w(φ)`, a knee's `K̈_v,i = −l1·θ̇_i²·u(θ_i)`, and
+/// `θ̇ᵀ·∇²β_i·θ̇ = (D_i × D̈_v,i)/l2²` (the term `Ḋ_i × Ḋ_i` vanishes). The same vector as
+/// [`coriolis_matrix`]`·θ̇` (to rounding, tested), for a third of the work: the matrix needs
+/// all of `∂M/∂θ`.
+pub fn coriolis_vector(p: &LegParams, k: &LegKinematics, dtheta: Vec2) -> Vec2 {
+    coriolis_vector_with(p, k, &lower_com_jacobians(p, k), dtheta)
+}
+
+fn coriolis_vector_with(p: &LegParams, k: &LegKinematics, jc: &[Mat2; 2], dtheta: Vec2) -> Vec2 {
+    let dphi = 0.5 * (dtheta[0] + dtheta[1]);
+    let dpsi = 0.5 * (dtheta[0] - dtheta[1]);
+    let toe_v = (k.ddr * dpsi * dpsi - k.r * dphi * dphi) * k.u_phi
+        + 2.0 * k.dr * dpsi * dphi * k.w_phi;
+    let l2sq = p.l2 * p.l2;
+    let mut c = Vec2::zeros();
+    for i in 0..2 {
+        let knee_v = -p.l1 * dtheta[i] * dtheta[i] * k.u_theta[i];
+        let com_v = 0.5 * (knee_v + toe_v);
+        let beta_v = cross(k.lower[i], toe_v - knee_v) / l2sq;
+        c += p.m2 * jc[i].transpose() * com_v + p.i2 * beta_v * k.dbeta[i];
+    }
+    c
+}
+
 fn coriolis_from_derivative(dm: &[Mat2; 2], dtheta: Vec2) -> Mat2 {
     let mut c = Mat2::zeros();
     for j in 0..2 {
@@ -71,11 +109,15 @@ pub fn gravity(p: &LegParams, k: &LegKinematics, pitch: f64) -> Vec2 {
 /// The same for gravity `gb` already in the leg frame ([`gravity_in_leg_frame`]): an
 /// integrator holds the pitch over a step and takes its sine and cosine once.
 pub fn gravity_from(p: &LegParams, k: &LegKinematics, gb: Vec2) -> Vec2 {
+    gravity_with(p, k, &lower_com_jacobians(p, k), gb)
+}
+
+fn gravity_with(p: &LegParams, k: &LegKinematics, jc: &[Mat2; 2], gb: Vec2) -> Vec2 {
     let mut g = Vec2::zeros();
-    for i in 0..2 {
+    for (i, jc) in jc.iter().enumerate() {
         // Upper link i moves only with θ_i: ∂c_ui/∂θ_i = (l1/2)·w(θ_i).
         g[i] -= p.m1 * 0.5 * p.l1 * k.w_theta[i].dot(&gb);
-        g -= p.m2 * k.lower_com_jacobian(p, i).transpose() * gb;
+        g -= p.m2 * jc.transpose() * gb;
     }
     g
 }
@@ -152,13 +194,14 @@ pub fn forward_dynamics_in(
     toe_force: Vec2,
     gb: Vec2,
 ) -> Accel {
-    let m = mass_matrix(p, k);
-    let c = coriolis_matrix(p, k, s.dtheta);
-    let n_smooth = gravity_from(p, k, gb)
+    let jc = lower_com_jacobians(p, k);
+    let m = mass_matrix_with(p, k, &jc);
+    let c = coriolis_vector_with(p, k, &jc, s.dtheta);
+    let n_smooth = gravity_with(p, k, &jc, gb)
         + joint_damping(p, k) * s.dtheta
         + friction::motor_viscous(p, s.dtheta);
     // Everything but the motors' Coulomb and static friction, which depends on it.
-    let h = tau + k.jacobian().transpose() * toe_force - c * s.dtheta - n_smooth;
+    let h = tau + k.jacobian().transpose() * toe_force - c - n_smooth;
     friction::resolve(p, &m, h, s.dtheta)
 }
 
@@ -184,8 +227,9 @@ pub fn forward_dynamics_reduced_in(
     toe_force: Vec2,
     gb: Vec2,
 ) -> Accel {
-    let m = mass_matrix(p, k);
-    let h = tau + k.jacobian().transpose() * toe_force - gravity_from(p, k, gb);
+    let jc = lower_com_jacobians(p, k);
+    let m = mass_matrix_with(p, k, &jc);
+    let h = tau + k.jacobian().transpose() * toe_force - gravity_with(p, k, &jc, gb);
     Accel { ddtheta: solve_spd(&m, h), stuck: [false; 2], hold: h }
 }
 

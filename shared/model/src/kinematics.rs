@@ -137,10 +137,15 @@ impl LegKinematics {
         let cos2 = cp * cp - sp * sp;
         let ddr = -l1 * cp - l1 * l1 * (cos2 / s + l1 * l1 * sp * sp * cp * cp / (s * s * s));
 
-        let (uf, wf) = (u(phi), w(phi));
+        let (sf, cf) = phi.sin_cos();
+        let (uf, wf) = (Vec2::new(sf, -cf), Vec2::new(cf, sf));
         let toe = r * uf;
-        let u_theta = [u(theta[0]), u(theta[1])];
-        let w_theta = [w(theta[0]), w(theta[1])];
+        // θ0 = φ + ψ and θ1 = φ − ψ: their sines and cosines by the angle sums, not two more
+        // `sin_cos` (the trigonometry was the largest single cost of a model evaluation).
+        let (s0, c0) = (sf * cp + cf * sp, cf * cp - sf * sp);
+        let (s1, c1) = (sf * cp - cf * sp, cf * cp + sf * sp);
+        let u_theta = [Vec2::new(s0, -c0), Vec2::new(s1, -c1)];
+        let w_theta = [Vec2::new(c0, s0), Vec2::new(c1, s1)];
         let knee = [l1 * u_theta[0], l1 * u_theta[1]];
 
         let dp = [0.5 * (r * wf + S[0] * dr * uf), 0.5 * (r * wf + S[1] * dr * uf)];

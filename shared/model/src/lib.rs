@@ -10,6 +10,7 @@
 //! | Jacobian `J = ∂P/∂θ`                               | [`kinematics::LegKinematics::jacobian`] |
 //! | `M(θ)` (Hessian of T in θ̇), eq. 1                  | [`dynamics::mass_matrix`]              |
 //! | `C(θ, θ̇)` from the Christoffel symbols              | [`dynamics::coriolis_matrix`]          |
+//! | `C·θ̇` from the links' velocity accelerations       | [`dynamics::coriolis_vector`]          |
 //! | `G = ∂V/∂θ`                                        | [`dynamics::gravity`]                  |
 //! | joint viscous friction, dissipation function `D`   | [`dynamics::joint_damping`]            |
 //! | motor friction (viscous, Coulomb, stiction)        | [`friction`]                           |

@@ -4,7 +4,7 @@
 // `#[cfg(test)]` code, not an integration test's helpers).
 #![allow(clippy::unwrap_used)]
 
-use proprio_model::dynamics::{coriolis_matrix, energy, mass_matrix};
+use proprio_model::dynamics::{coriolis_matrix, coriolis_vector, energy, mass_matrix};
 use proprio_model::integrate::acceleration;
 use proprio_model::{
     inverse_kinematics, step, Drive, IkError, Integrator, LegKinematics, LegParams, LegState, Mat2,
@@ -54,6 +54,17 @@ proptest! {
         prop_assert!(sym.norm() <= 1e-6 * mdot.norm().max(c.norm()).max(1e-9), "Ṁ−2C = {s}");
         // And not trivially: C is not zero in motion.
         prop_assert!(c.norm() > 0.0 || dth.norm() == 0.0);
+    }
+
+    /// The forward dynamics' `C·θ̇` from the velocity parts of the link accelerations is the
+    /// Christoffel matrix times `θ̇`.
+    #[test]
+    fn coriolis_vector_is_the_christoffel_matrix_times_the_rates(th in leg_angles(), dth in rates()) {
+        let p = LegParams::TABLE_I;
+        let k = LegKinematics::new(&p, th);
+        let want = coriolis_matrix(&p, &k, dth) * dth;
+        let got = coriolis_vector(&p, &k, dth);
+        prop_assert!((got - want).norm() <= 1e-12 * want.norm().max(1e-9), "{got} vs {want}");
     }
 
     #[test]
