@@ -85,13 +85,16 @@ pub struct WorldSpec {
     /// Hold the body at its start pose (legs swing freely in the air: the paper's
     /// identification and Table II set-up); default false.
     pub fixed_body: bool,
-    /// Physics substeps per 1 ms tick; default 10 (0.1 ms).
+    /// Physics substeps per 1 ms tick; default 5 (0.2 ms). Why 5: the contact law's caps
+    /// (`contact.rs`) stay above the default stiffness and damping at 0.2 ms, the toe's contact
+    /// mode (≈ 90 Hz) spans 55 substeps, and the default survey's outcomes match those at 10
+    /// substeps within seed noise (docs/results.md §Lockstep speed), at half the world's cost.
     pub substeps: u32,
 }
 
 impl Default for WorldSpec {
     fn default() -> Self {
-        Self { stairs: None, obstacles: Vec::new(), friction: 0.8, fixed_body: false, substeps: 10 }
+        Self { stairs: None, obstacles: Vec::new(), friction: 0.8, fixed_body: false, substeps: 5 }
     }
 }
 
