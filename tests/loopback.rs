@@ -311,7 +311,7 @@ fn stopped_gateway_latches_the_board_watchdog_until_rearmed() {
                     arm: 1,
                     rearm: 1,
                     state_seq: s.seq,
-                    computed_ns: proprio_bus::monotonic_ns(),
+                    computed_ns: proprio_rt::monotonic_ns(),
                 })
                 .unwrap();
         }

@@ -30,12 +30,13 @@ use crate::{Behavior, ModeChange, Task};
 use anyhow::Context;
 use proprio_bus::status::{self, ChildStatus};
 use proprio_bus::{
-    monotonic_ns, qos, BehaviorStatus, Bus, Command, Mode, Publisher, Queue, Residuals, State,
-    Subscriber, TerrainEstimate, Topic, Wake,
+    qos, BehaviorStatus, Bus, Command, Mode, Publisher, Queue, Residuals, State, Subscriber,
+    TerrainEstimate, Topic, Wake,
 };
 use proprio_config::task::{ScenarioTask, TaskKind};
 use proprio_config::RobotConfig;
 use proprio_gait::{GaitConfig, Leg};
+use proprio_rt::monotonic_ns;
 use proprio_rt::Histogram;
 use std::path::PathBuf;
 use std::sync::atomic::Ordering;
@@ -131,11 +132,9 @@ pub fn run(args: &BehaviorArgs) -> anyhow::Result<()> {
     };
     let mut behavior = Behavior::new(&robot, &gait, task).context("cannot build the behavior")?;
     let bus = Bus::named(&args.prefix, "behavior", Wake::Event)?;
-    // Subscribers that are only drained: no event listener, whose notifications would pile up.
-    let polled = Bus::named(&args.prefix, "behavior-queues", Wake::Spin)?;
     let ports = Ports {
-        states: Queue::new(&bus, &polled, Topic::State)?,
-        residuals: polled.subscriber_with_buffer::<Residuals>(Topic::Residuals, 1)?,
+        states: bus.queue(Topic::State)?,
+        residuals: bus.polled_subscriber::<Residuals>(Topic::Residuals, 1)?,
         status: bus.publisher::<BehaviorStatus>(Topic::Behavior)?,
         command: bus.publisher::<Command>(Topic::Command)?,
         terrain: bus.publisher::<TerrainEstimate>(Topic::Terrain)?,

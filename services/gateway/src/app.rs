@@ -23,10 +23,9 @@ use crate::link::{Inbound, Limits, Link, Reply};
 use crate::report::GatewayReport;
 use anyhow::{anyhow, Context};
 use proprio_bus::status::ChildStatus;
-use proprio_bus::{
-    monotonic_ns, Bus, Command, LinkHealth, Publisher, State, Subscriber, Topic, Wake,
-};
+use proprio_bus::{Bus, Command, LinkHealth, Publisher, State, Subscriber, Topic, Wake};
 use proprio_config::RobotConfig;
+use proprio_rt::monotonic_ns;
 use proprio_wire::MAX_FRAME;
 use serialport::TTYPort;
 use std::io::{ErrorKind, Read, Write};

@@ -31,11 +31,12 @@ use crate::{Observer, ObserverConfig, SAMPLE_PERIOD_S};
 use anyhow::Context;
 use proprio_bus::status::{self, ChildStatus};
 use proprio_bus::{
-    monotonic_ns, qos, BehaviorStatus, Bus, Command, Detection, DetectionKind, Publisher, Queue,
-    Residuals, State, Subscriber, Topic, Wake,
+    qos, BehaviorStatus, Bus, Command, Detection, DetectionKind, Publisher, Queue, Residuals,
+    State, Subscriber, Topic, Wake,
 };
 use proprio_config::RobotConfig;
 use proprio_gait::GaitConfig;
+use proprio_rt::monotonic_ns;
 use proprio_rt::Histogram;
 use std::path::PathBuf;
 use std::sync::atomic::Ordering;
@@ -113,13 +114,11 @@ pub fn run(args: &ObserverArgs) -> anyhow::Result<()> {
     let mut observer =
         Observer::new(&robot, &config, &gait).context("cannot build the observer")?;
     let bus = Bus::named(&args.prefix, "observer", Wake::Event)?;
-    // Subscribers that are only drained: no event listener, whose notifications would pile up.
-    let polled = Bus::named(&args.prefix, "observer-queues", Wake::Spin)?;
     let buffer = qos::MAX_SUBSCRIBER_BUFFER;
     let ports = Ports {
-        states: Queue::new(&bus, &polled, Topic::State)?,
-        commands: Queue::new(&bus, &polled, Topic::Command)?,
-        behavior: polled.subscriber_with_buffer::<BehaviorStatus>(Topic::Behavior, buffer)?,
+        states: bus.queue(Topic::State)?,
+        commands: bus.queue(Topic::Command)?,
+        behavior: bus.polled_subscriber::<BehaviorStatus>(Topic::Behavior, buffer)?,
         residuals: bus.publisher::<Residuals>(Topic::Residuals)?,
     };
     let until = args.seconds.map(|s| Instant::now() + Duration::from_secs_f64(s));

@@ -7,7 +7,7 @@
 use proprio_bus::{BehaviorStatus, Bus, Detection, DetectionKind, Residuals, Topic, Wake};
 
 fn prefix(test: &str) -> String {
-    format!("proprio-test/{}-{}-{test}", std::process::id(), proprio_bus::monotonic_ns())
+    format!("proprio-test/{}-{}-{test}", std::process::id(), proprio_rt::monotonic_ns())
 }
 
 #[test]

@@ -15,6 +15,7 @@ use iceoryx2::service::ipc;
 use crate::error::BusError;
 use crate::names::{ServiceNames, Topic};
 use crate::pubsub::{Payload, Publisher, Subscriber};
+use crate::queue::Queue;
 
 /// Quality-of-service settings of every bus service, chosen for a 1 kHz control loop where
 /// consumers want the newest sample and a producer must never wait for a consumer.
@@ -171,6 +172,33 @@ impl Bus {
         topic: Topic,
         buffer: usize,
     ) -> Result<Subscriber<T>, BusError> {
+        self.subscriber_waking(topic, buffer, self.wake)
+    }
+
+    /// A subscriber that is only drained, never waited on, whatever this bus's wake mode: it
+    /// has no event listener, whose one notification per sample would pile up undrained.
+    pub fn polled_subscriber<T: Payload>(
+        &self,
+        topic: Topic,
+        buffer: usize,
+    ) -> Result<Subscriber<T>, BusError> {
+        self.subscriber_waking(topic, buffer, Wake::Spin)
+    }
+
+    /// Every sample of `topic` in order, and a wait that wakes on the next ([`Queue`]).
+    pub fn queue<T: Payload>(&self, topic: Topic) -> Result<Queue<T>, BusError> {
+        Ok(Queue::from_parts(
+            self.subscriber_with_buffer::<T>(topic, 1)?,
+            self.polled_subscriber::<T>(topic, qos::MAX_SUBSCRIBER_BUFFER)?,
+        ))
+    }
+
+    fn subscriber_waking<T: Payload>(
+        &self,
+        topic: Topic,
+        buffer: usize,
+        wake: Wake,
+    ) -> Result<Subscriber<T>, BusError> {
         let name: Arc<str> = Arc::from(self.service_name(topic));
         let service_name = self.iceoryx_name(&name)?;
         let service = self.open_pubsub_service::<T>(&name, &service_name)?;
@@ -179,7 +207,7 @@ impl Bus {
             .buffer_size(buffer.clamp(1, qos::MAX_SUBSCRIBER_BUFFER))
             .create()
             .map_err(|e| BusError::service(&name, "create a subscriber", e))?;
-        let listener = match self.wake {
+        let listener = match wake {
             Wake::Event => {
                 let events = self.open_event_service(&name, &service_name)?;
                 Some(
@@ -191,7 +219,7 @@ impl Bus {
             }
             Wake::Spin => None,
         };
-        Ok(Subscriber::new(topic, name, self.wake, subscriber, listener))
+        Ok(Subscriber::new(topic, name, wake, subscriber, listener))
     }
 
     /// Removes the stale resources of crashed processes' nodes (see [`cleanup_dead_nodes`]).

@@ -16,12 +16,11 @@
 //! ```
 //!
 //! Modules: [`payload`] (message types), [`names`] (topics and service names), [`bus`] (the
-//! per-process handle and its settings), [`pubsub`] (the ports), [`queue`] (a topic read in order, every sample), [`clock`] (the shared clock),
+//! per-process handle and its settings), [`pubsub`] (the ports), [`queue`] (a topic read in order, every sample),
 //! [`error`]; beside the bus, [`status`] (what a child process tells its supervisor: ready, its
 //! pseudo-terminal, a fall) and [`finite`] (JSON numbers for the serde derives).
 
 pub mod bus;
-pub mod clock;
 pub mod error;
 pub mod finite;
 pub mod names;
@@ -36,7 +35,6 @@ pub use bus::{
     cleanup_dead_nodes, dead_node_pids, live_nodes_named, nodes_under, qos, Bus, CleanupReport,
     LiveNode, PrefixedNode, Wake,
 };
-pub use clock::monotonic_ns;
 pub use error::{BusError, IceoryxError};
 pub use names::{service_name, validate_prefix, ServiceNames, Topic, MAX_PREFIX_LEN};
 pub use observer::{BehaviorStatus, Detection, DetectionKind, GaitId, Mode, Residuals};

@@ -82,7 +82,7 @@ pub struct State {
     pub board_status: u32,
     /// Sequence of the last command the board applied (for round-trip time).
     pub last_command_seq: u32,
-    /// Host `CLOCK_MONOTONIC` when the frame was decoded, ns ([`crate::monotonic_ns`]).
+    /// Host `CLOCK_MONOTONIC` when the frame was decoded, ns (`proprio_rt::monotonic_ns`).
     pub received_ns: u64,
 }
 
@@ -135,7 +135,7 @@ pub struct Command {
     pub rearm: u8,
     /// `State::seq` of the state this command was computed from.
     pub state_seq: u64,
-    /// Host `CLOCK_MONOTONIC` when the command was computed, ns ([`crate::monotonic_ns`]).
+    /// Host `CLOCK_MONOTONIC` when the command was computed, ns (`proprio_rt::monotonic_ns`).
     pub computed_ns: u64,
 }
 

@@ -3,12 +3,14 @@
 //! A [`Subscriber`]'s own `wait` returns the newest sample and drops the older ones, and a
 //! subscriber with an event listener collects one notification per sample, which pile up if
 //! it is only drained. So a loop that must see every sample (the observer's states and
-//! commands, the behavior's states) holds two subscribers of the one topic, each of which gets
-//! every sample: `data`, on a node without events (`Wake::Spin`), queues up to
-//! [`qos::MAX_SUBSCRIBER_BUFFER`] samples and is drained; `wake`, on the event node, holds one
-//! sample and only sleeps until the next arrives.
+//! commands, the behavior's states) reads two subscribers of the one topic, both on its one
+//! node ([`Bus::queue`]), each of which gets every sample: `data`, without an event listener,
+//! queues up to [`qos::MAX_SUBSCRIBER_BUFFER`] samples and is drained; `wake`, with the bus's
+//! wake mode, holds one sample and only sleeps until the next arrives.
 
-use crate::{qos, Bus, BusError, Payload, Subscriber, Topic};
+#[cfg(doc)]
+use crate::{qos, Bus};
+use crate::{BusError, Payload, Subscriber};
 use std::time::Duration;
 
 /// Every sample of one topic, oldest first, and a wait for the next.
@@ -18,13 +20,9 @@ pub struct Queue<T: Payload> {
 }
 
 impl<T: Payload> Queue<T> {
-    /// Subscribes to `topic` twice: to wake on `events` (a `Wake::Event` node) and to queue on
-    /// `polled` (a `Wake::Spin` node, which may hold other drained subscribers too).
-    pub fn new(events: &Bus, polled: &Bus, topic: Topic) -> Result<Self, BusError> {
-        Ok(Self {
-            wake: events.subscriber_with_buffer::<T>(topic, 1)?,
-            data: polled.subscriber_with_buffer::<T>(topic, qos::MAX_SUBSCRIBER_BUFFER)?,
-        })
+    /// The queue of a waking subscriber (buffer 1) and a drained one ([`Bus::queue`]).
+    pub(crate) fn from_parts(wake: Subscriber<T>, data: Subscriber<T>) -> Self {
+        Self { wake, data }
     }
 
     /// Calls `f` with every queued sample, oldest first; returns how many.

@@ -43,13 +43,13 @@ fn control_cycle_allocates_nothing(wake: Wake) {
     // Allocations inside `send`, counted apart from everything else.
     let in_send = Cell::new(0);
     let cycle = |seq: u64| {
-        let state = State { seq, received_ns: proprio_bus::monotonic_ns(), ..State::default() };
+        let state = State { seq, received_ns: common::now_ns(), ..State::default() };
         counted(&in_send, || state_pub.send(state)).unwrap();
         let state = state_sub.wait(Duration::from_secs(5)).unwrap().unwrap();
         let command = Command {
             seq,
             state_seq: state.seq,
-            computed_ns: proprio_bus::monotonic_ns(),
+            computed_ns: common::now_ns(),
             ..Command::default()
         };
         counted(&in_send, || command_pub.send(command)).unwrap();

@@ -9,14 +9,13 @@ mod common;
 use std::time::Duration;
 
 use common::unique_prefix;
-use proprio_bus::{Bus, Queue, State, Topic, Wake};
+use proprio_bus::{Bus, State, Topic, Wake};
 
 #[test]
 fn a_queue_keeps_every_sample_in_order_and_wakes_on_them() {
     let prefix = unique_prefix("queue");
-    let events = Bus::named(&prefix, "reader", Wake::Event).unwrap();
-    let polled = Bus::named(&prefix, "reader-queues", Wake::Spin).unwrap();
-    let queue = Queue::<State>::new(&events, &polled, Topic::State).unwrap();
+    let reader = Bus::named(&prefix, "reader", Wake::Event).unwrap();
+    let queue = reader.queue::<State>(Topic::State).unwrap();
     let writer = Bus::named(&prefix, "writer", Wake::Event).unwrap();
     let publisher = writer.publisher::<State>(Topic::State).unwrap();
     for seq in 1..=5 {

@@ -24,7 +24,7 @@ fn sample_state(seq: u64) -> State {
         imu_accel: [0.0, 0.0, 9.81],
         board_status: 0b101,
         last_command_seq: seq as u32 - 1,
-        received_ns: proprio_bus::monotonic_ns(),
+        received_ns: common::now_ns(),
         ..State::default()
     };
     for i in 0..8 {
@@ -60,7 +60,7 @@ fn command_round_trip() {
         seq: 7,
         arm: 1,
         state_seq: 41,
-        computed_ns: proprio_bus::monotonic_ns(),
+        computed_ns: common::now_ns(),
         ..Command::default()
     };
     sent.pwm[motor_index(LEG_RR, 1)] = -0.75;

@@ -75,8 +75,8 @@ pub fn coriolis_vector(p: &LegParams, k: &LegKinematics, dtheta: Vec2) -> Vec2 {
 fn coriolis_vector_with(p: &LegParams, k: &LegKinematics, jc: &[Mat2; 2], dtheta: Vec2) -> Vec2 {
     let dphi = 0.5 * (dtheta[0] + dtheta[1]);
     let dpsi = 0.5 * (dtheta[0] - dtheta[1]);
-    let toe_v = (k.ddr * dpsi * dpsi - k.r * dphi * dphi) * k.u_phi
-        + 2.0 * k.dr * dpsi * dphi * k.w_phi;
+    let toe_v =
+        (k.ddr * dpsi * dpsi - k.r * dphi * dphi) * k.u_phi + 2.0 * k.dr * dpsi * dphi * k.w_phi;
     let l2sq = p.l2 * p.l2;
     let mut c = Vec2::zeros();
     for i in 0..2 {

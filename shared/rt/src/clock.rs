@@ -2,12 +2,29 @@
 //! processes, and sleeping to an absolute deadline on it, so that a loop never accumulates
 //! drift (a relative sleep would add each cycle's work and wake-up latency to the period).
 //!
-//! [`monotonic_ns`] is defined by `proprio-bus`, whose payloads carry its stamps, and is the
-//! same function re-exported here.
+//! `std::time::Instant` is opaque and cannot be compared across processes, so the stamps the
+//! bus's payloads carry (a state's `received_ns`, a command's `computed_ns`) and the latencies
+//! measured between the gateway, observer and behavior are raw `CLOCK_MONOTONIC` nanoseconds
+//! ([`monotonic_ns`]): the same clock for every process on the machine, unaffected by
+//! wall-clock steps.
 
 use std::io;
 
-pub use proprio_bus::monotonic_ns;
+/// Nanoseconds of the host's `CLOCK_MONOTONIC` (system-wide, comparable across processes).
+///
+/// Never fails on Linux; if the kernel ever refused the call this returns 0 rather than
+/// panicking, which consumers see as an obviously bogus timestamp.
+pub fn monotonic_ns() -> u64 {
+    let mut ts = libc::timespec { tv_sec: 0, tv_nsec: 0 };
+    // SAFETY: `ts` is a valid, writable `timespec` that lives for the whole call, and
+    // CLOCK_MONOTONIC is a clock id every Linux kernel supports.
+    let rc = unsafe { libc::clock_gettime(libc::CLOCK_MONOTONIC, &mut ts) };
+    if rc != 0 {
+        return 0;
+    }
+    // Monotonic time is never negative; the casts cannot lose information.
+    (ts.tv_sec as u64).saturating_mul(1_000_000_000).saturating_add(ts.tv_nsec as u64)
+}
 
 /// Sleeps until `CLOCK_MONOTONIC` reaches `deadline_ns` (returns at once if it has). A signal
 /// ends the sleep early, so that the caller's stop flag is seen within a cycle.
@@ -41,6 +58,14 @@ fn nanosleep_until(deadline_ns: u64) -> i32 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn monotonic_ns_does_not_go_backwards() {
+        let a = monotonic_ns();
+        let b = monotonic_ns();
+        assert!(a > 0);
+        assert!(b >= a);
+    }
 
     #[test]
     fn sleeping_reaches_the_deadline_and_a_past_one_returns_at_once() {

@@ -8,8 +8,8 @@
 //!   so that a Ctrl-C while a service builds is a clean stop; the gateway's e-stop on SIGUSR1.
 //! - [`sched`] — `SCHED_FIFO` for a 1 kHz process, and whether a process has it.
 //! - [`process`] — sending a signal to another process (a child to stop, a gateway to e-stop).
-//! - [`clock`] — the host clock, `CLOCK_MONOTONIC` nanoseconds (`proprio_bus::monotonic_ns`,
-//!   whose stamps the bus's payloads carry), and sleeping to an absolute deadline on it.
+//! - [`clock`] — the host clock, `CLOCK_MONOTONIC` nanoseconds ([`monotonic_ns`], whose stamps
+//!   the bus's payloads carry), and sleeping to an absolute deadline on it.
 
 pub mod clock;
 pub mod latency;

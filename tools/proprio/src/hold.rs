@@ -8,10 +8,11 @@
 
 use anyhow::Context;
 use clap::Args;
-use proprio_bus::{monotonic_ns, set_leg_pair, Bus, Command, State, Topic, Wake, NUM_LEGS};
+use proprio_bus::{set_leg_pair, Bus, Command, State, Topic, Wake, NUM_LEGS};
 use proprio_config::{cli, RobotConfig};
 use proprio_model::motor::{pd, PdGains};
 use proprio_model::{inverse_kinematics, Vec2};
+use proprio_rt::monotonic_ns;
 use proprio_wire::Status;
 use std::io::Write;
 use std::path::PathBuf;

@@ -13,8 +13,9 @@
 
 use anyhow::{bail, Context};
 use clap::Args;
-use proprio_bus::{monotonic_ns, Bus, State, Subscriber, Topic, Wake};
+use proprio_bus::{Bus, State, Subscriber, Topic, Wake};
 use proprio_config::cli;
+use proprio_rt::monotonic_ns;
 use proprio_rt::send_signal;
 use proprio_wire::Status;
 use std::io::Write;

@@ -13,10 +13,11 @@
 
 use anyhow::Context;
 use clap::Args;
-use proprio_bus::{monotonic_ns, qos, BehaviorStatus, Bus, Command, State, Topic, Wake};
+use proprio_bus::{qos, BehaviorStatus, Bus, Command, State, Topic, Wake};
 use proprio_config::RobotConfig;
 use proprio_gait::GaitConfig;
 use proprio_lockstep::TrotSchedule;
+use proprio_rt::monotonic_ns;
 use serde_json::json;
 use std::io::Write;
 use std::path::PathBuf;
@@ -50,13 +51,8 @@ pub fn run(args: &TrotArgs) -> anyhow::Result<()> {
     let mut schedule =
         TrotSchedule::ground(&robot, &gait).context("the ground trot cannot be run")?;
     let bus = Bus::named(&args.prefix, "trot", Wake::Event)?;
-    // Every state in order from a subscriber that is only drained (no event listener, whose
-    // notifications would pile up); another one only wakes the loop (its `wait` keeps the
-    // newest sample alone).
-    let polled = Bus::named(&args.prefix, "trot-queue", Wake::Spin)?;
-    let states =
-        polled.subscriber_with_buffer::<State>(Topic::State, qos::MAX_SUBSCRIBER_BUFFER)?;
-    let wake = bus.subscriber_with_buffer::<State>(Topic::State, 1)?;
+    // Every state in order, and a wait for the next.
+    let states = bus.queue::<State>(Topic::State)?;
     let commands = bus.publisher::<Command>(Topic::Command)?;
     let behavior = bus.publisher::<BehaviorStatus>(Topic::Behavior)?;
     let stop = Arc::new(AtomicBool::new(false));
@@ -79,7 +75,7 @@ pub fn run(args: &TrotArgs) -> anyhow::Result<()> {
     while !stop.load(Ordering::Relaxed) && until.is_none_or(|t| Instant::now() < t) {
         let count = states.drain_into(&mut queued)?;
         if count == 0 {
-            wake.wait(Duration::from_millis(20))?;
+            states.wait(Duration::from_millis(20))?;
             continue;
         }
         for s in &queued[..count] {

@@ -25,12 +25,13 @@ use decide::{
     Settings, Verdict, CHANNELS, DEFAULT_PULSE_MS, DEFAULT_PWM, MAX_PULSE_PWM, MIN_MOTION_RAD,
     MIN_PULSE_PWM, OFFSET_TOLERANCE_RAD, PULSE_MS,
 };
-use proprio_bus::{monotonic_ns, Command as BusCommand};
+use proprio_bus::Command as BusCommand;
 use proprio_config::hardware::{Joint, MotorMap};
 use proprio_config::{cli, HardwareMap, RobotConfig};
 use proprio_gateway::app::read_some;
 use proprio_gateway::link::{Inbound, Limits, Link};
 use proprio_gateway::GatewayConfig;
+use proprio_rt::monotonic_ns;
 use proprio_wire::{Status, MAX_FRAME};
 use serde::Serialize;
 use serialport::{SerialPort, TTYPort};
