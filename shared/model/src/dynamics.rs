@@ -77,12 +77,12 @@ fn coriolis_vector_with(p: &LegParams, k: &LegKinematics, jc: &[Mat2; 2], dtheta
     let dpsi = 0.5 * (dtheta[0] - dtheta[1]);
     let toe_v =
         (k.ddr * dpsi * dpsi - k.r * dphi * dphi) * k.u_phi + 2.0 * k.dr * dpsi * dphi * k.w_phi;
-    let l2sq = p.l2 * p.l2;
+    let inv_l2sq = 1.0 / (p.l2 * p.l2);
     let mut c = Vec2::zeros();
     for i in 0..2 {
         let knee_v = -p.l1 * dtheta[i] * dtheta[i] * k.u_theta[i];
         let com_v = 0.5 * (knee_v + toe_v);
-        let beta_v = cross(k.lower[i], toe_v - knee_v) / l2sq;
+        let beta_v = cross(k.lower[i], toe_v - knee_v) * inv_l2sq;
         c += p.m2 * jc[i].transpose() * com_v + p.i2 * beta_v * k.dbeta[i];
     }
     c

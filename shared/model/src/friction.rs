@@ -31,6 +31,13 @@ pub fn resolve(p: &LegParams, m: &Mat2, h: Vec2, dtheta: Vec2) -> Accel {
     let mut stuck = [0, 1].map(|i| dtheta[i].abs() < p.stick_velocity);
     // Kinetic friction of moving motors; resting ones get theirs when released.
     let mut f = Vec2::new(kinetic(p, dtheta[0]), kinetic(p, dtheta[1]));
+    if stuck == [false, false] {
+        // Both motors moving, the common case: what the loop below returns on its first pass,
+        // without it.
+        let a = solve_spd(m, h - f);
+        let hold = Vec2::new(h[0] - m[(0, 1)] * a[1], h[1] - m[(1, 0)] * a[0]);
+        return Accel { ddtheta: a, stuck, hold };
+    }
     // At most two releases: the loop ends within three passes.
     loop {
         let (a, hold) = solve_with_stuck(m, h, f, stuck);

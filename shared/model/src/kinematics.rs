@@ -132,10 +132,12 @@ impl LegKinematics {
         let psi = 0.5 * (theta[0] - theta[1]);
         let (sp, cp) = psi.sin_cos();
         let s = (l2 * l2 - l1 * l1 * sp * sp).sqrt();
+        let inv_s = 1.0 / s;
         let r = l1 * cp + s;
-        let dr = -l1 * sp - l1 * l1 * sp * cp / s;
+        let dr = -l1 * sp - l1 * l1 * sp * cp * inv_s;
         let cos2 = cp * cp - sp * sp;
-        let ddr = -l1 * cp - l1 * l1 * (cos2 / s + l1 * l1 * sp * sp * cp * cp / (s * s * s));
+        let ddr = -l1 * cp
+            - l1 * l1 * inv_s * (cos2 + l1 * l1 * sp * sp * cp * cp * inv_s * inv_s);
 
         let (sf, cf) = phi.sin_cos();
         let (uf, wf) = (Vec2::new(sf, -cf), Vec2::new(cf, sf));
@@ -150,7 +152,7 @@ impl LegKinematics {
 
         let dp = [0.5 * (r * wf + S[0] * dr * uf), 0.5 * (r * wf + S[1] * dr * uf)];
 
-        let l2sq = l2 * l2;
+        let inv_l2sq = 1.0 / (l2 * l2);
         let mut lower = [Vec2::zeros(); 2];
         let mut dlower = [[Vec2::zeros(); 2]; 2];
         let mut dbeta = [Vec2::zeros(); 2];
@@ -163,7 +165,7 @@ impl LegKinematics {
             }
             lower[i] = d;
             dlower[i] = dd;
-            dbeta[i] = Vec2::new(cross(d, dd[0]), cross(d, dd[1])) / l2sq;
+            dbeta[i] = Vec2::new(cross(d, dd[0]), cross(d, dd[1])) * inv_l2sq;
         }
 
         Self {
