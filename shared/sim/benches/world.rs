@@ -1,5 +1,5 @@
 //! Simulated seconds per wall second of the full world: the robot standing on four legs under
-//! a PD hold (the test's controller), 1 s of simulated time (1000 ticks, the default 5 substeps each)
+//! a PD hold (the test's controller), 1 s of simulated time (1000 ticks, 10 substeps each)
 //! per iteration. Criterion's time per iteration T gives 1/T simulated seconds per wall
 //! second.
 

@@ -22,10 +22,9 @@
 //!   velocity is at most halved by its own force in one substep, never reversed;
 //! - stiffness `k ≤ 0.25/(w·dt²)`: the contact's own period stays above 12 substeps.
 //!
-//! A toe's mobility is 5–11 kg⁻¹ (leg and body), so at the default 0.2 ms substep the caps are
-//! at ≥ 227 N·s/m and ≥ 5.7·10⁵ N/m, above the defaults (150 N·s/m, 3·10⁴ N/m): they only
-//! matter at coarser substeps (from 0.3 ms the damping cap bites on the lightest toes). A
-//! resting contact carries exactly `k·δ`.
+//! At the default 0.1 ms substep a toe's mobility is 5–11 kg⁻¹ (leg and body), so the caps are
+//! at ≥ 450 N·s/m and ≥ 2·10⁶ N/m, far above the defaults: they only matter at coarse
+//! substeps. A resting contact carries exactly `k·δ`.
 
 use crate::terrain::Touch;
 use proprio_model::{Mat2, Vec2};
@@ -49,7 +48,7 @@ impl ContactParams {
     /// The defaults and why:
     /// - stiffness 3·10⁴ N/m: the robot's 54 N on four toes sinks them 0.45 mm, on two toes
     ///   0.9 mm, and a landing at three times the weight per toe stays near 3 mm; the toe's
-    ///   own contact mode (≈ 0.1 kg) rings at ≈ 90 Hz, over 55 substeps of 0.2 ms per period.
+    ///   own contact mode (≈ 0.1 kg) rings at ≈ 90 Hz, over 100 substeps of 0.1 ms per period.
     /// - damping 150 N·s/m: the toe's contact mode is overdamped (the light toe does not
     ///   bounce); the body on four toes alone would keep a damping ratio near 0.4.
     /// - stick spring 3·10⁴ N/m: a foot pushing sideways with 10 N gives 0.3 mm before it

@@ -85,16 +85,16 @@ pub struct WorldSpec {
     /// Hold the body at its start pose (legs swing freely in the air: the paper's
     /// identification and Table II set-up); default false.
     pub fixed_body: bool,
-    /// Physics substeps per 1 ms tick; default 5 (0.2 ms). Why 5: the contact law's caps
-    /// (`contact.rs`) stay above the default stiffness and damping at 0.2 ms, the toe's contact
-    /// mode (≈ 90 Hz) spans 55 substeps, and the default survey's outcomes match those at 10
-    /// substeps within seed noise (docs/results.md §Lockstep speed), at half the world's cost.
+    /// Physics substeps per 1 ms tick; default 10 (0.1 ms). Not 5: at 0.2 ms the world costs
+    /// half as much, but the brick scenario's climb changed (`stairs-obstacle.toml`, seeds
+    /// 1–40: 22 of 40 to the top against 31 at 0.1 ms) where the contact law's friction cap,
+    /// which depends on the substep, binds (docs/results.md §Lockstep speed).
     pub substeps: u32,
 }
 
 impl Default for WorldSpec {
     fn default() -> Self {
-        Self { stairs: None, obstacles: Vec::new(), friction: 0.8, fixed_body: false, substeps: 5 }
+        Self { stairs: None, obstacles: Vec::new(), friction: 0.8, fixed_body: false, substeps: 10 }
     }
 }
 

@@ -4,7 +4,7 @@
 //!
 //! Each tick: the commanded PWM is clamped to ±1 and pushed through each leg's actuation
 //! [`DelayLine`] at the 1 ms tick (docs/model.md §Actuation delay); then `substeps`
-//! substeps (default 5 → 0.2 ms), each of which
+//! substeps (default 10 → 0.1 ms), each of which
 //! 1. finds every toe's and the body outline's contacts with the terrain and their forces
 //!    (toe forces from the state at the start of the substep, see [`crate::contact`]);
 //! 2. advances each leg with the model crate's full dynamics (paper eq. 1 with friction,
@@ -15,7 +15,7 @@
 //!
 //! Why RK4 for the legs: a swinging leg is what the observer predicts, so the truth's own
 //! integration error must be far below the residuals it looks for (0.05 rad, 5 rad/s); RK4 at
-//! 0.2 ms is accurate to far below the encoders' resolution, where semi-implicit Euler is
+//! 0.1 ms is accurate to far below the encoders' resolution, where semi-implicit Euler is
 //! only first order. Contact stiffness does not limit it: the contact law is kept within what
 //! the substep resolves (see [`crate::contact`]). The body is slow (5.5 kg on springs of a few kN/m
 //! through the legs), so semi-implicit Euler, which keeps its oscillations from growing, is

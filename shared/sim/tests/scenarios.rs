@@ -152,7 +152,7 @@ fn an_empty_file_is_the_documented_defaults() {
     let s = Scenario::parse(Path::new("empty.toml"), "").unwrap();
     assert_eq!(s, Scenario::default());
     assert_eq!(s.world.friction, 0.8);
-    assert_eq!(s.world.substeps, 5);
+    assert_eq!(s.world.substeps, 10);
     assert!(s.world.stairs.is_none() && !s.world.fixed_body);
     assert_eq!(s.truth.kt, 1.0);
     let robot = robot();
