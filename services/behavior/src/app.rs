@@ -66,6 +66,9 @@ pub struct BehaviorArgs {
     /// Write cycles, compute times and mode changes as JSON to this file at exit.
     #[arg(long)]
     pub report: Option<PathBuf>,
+    /// Real-time setup of this process: --cpu N, --lock-memory.
+    #[command(flatten)]
+    pub rt: proprio_rt::RtArgs,
 }
 
 /// The behavior task a scenario asks for (its `[task]`; climb by default).
@@ -123,6 +126,9 @@ pub fn run(args: &BehaviorArgs) -> anyhow::Result<()> {
     // First: a Ctrl-C (or a supervisor's SIGINT) while the behavior builds and opens the bus
     // is a clean stop too, not death by the signal.
     let stop = proprio_rt::stop_on_signals().context("cannot install signal handler")?;
+    for why in args.rt.apply() {
+        warn!("{why}");
+    }
     let robot: RobotConfig = proprio_config::load(&args.robot)?;
     let gait: GaitConfig = proprio_config::load(&args.gait)?;
     let task = match &args.scenario {

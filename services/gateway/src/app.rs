@@ -7,7 +7,8 @@
 //! 3. send the host hello (again every `hello_timeout_ms` until the board answers); a board
 //!    speaking another protocol version ends the gateway with an error saying so;
 //! 4. serve: every state frame is published on `<prefix>/state` and answered with one command
-//!    frame; link health goes out every `health_period_ms`. A board silent for
+//!    frame (with `--answer-wait-us`, once the command computed from it came or the wait ran
+//!    out; by default at once, with the newest command); link health goes out every `health_period_ms`. A board silent for
 //!    `silence_timeout_ms` is named in a warning and asked for its hello again (step 3);
 //! 5. on SIGINT/SIGTERM (or `--seconds`), send a disarming zero command (counted as sent, not
 //!    as a timeout), write the report. A refused board is sent nothing more.
@@ -60,6 +61,19 @@ pub struct GatewayArgs {
     /// Write the final link counters and latencies as JSON to this file.
     #[arg(long)]
     pub report: Option<PathBuf>,
+    /// How its bus subscriber waits: `event` or `spin` (overrides bus.wake). It matters only
+    /// with --answer-wait-us, when the gateway waits on the bus.
+    #[arg(long, value_parser = ["event", "spin"])]
+    pub wake: Option<String>,
+    /// Wait up to this long, µs, after publishing a state for the command computed from it,
+    /// and answer the state with that command (else, after the wait, with the newest one).
+    /// 0, the default: answer at once with the newest command, which then acts one state
+    /// later (docs/design.md §Processes) and the gateway never waits on a command source.
+    #[arg(long, default_value_t = 0, value_parser = proprio_config::cli::count(0u64..=900))]
+    pub answer_wait_us: u64,
+    /// Real-time setup of this process: --cpu N, --lock-memory.
+    #[command(flatten)]
+    pub rt: proprio_rt::RtArgs,
 }
 
 /// Why serving a port ended.
@@ -77,6 +91,10 @@ struct Ports {
     estop: Arc<AtomicBool>,
     /// Board time of the first state answered under the e-stop, µs.
     estop_at_us: Option<u64>,
+    /// `--answer-wait-us`, ns (0: answer at once).
+    answer_wait_ns: u64,
+    /// States whose command did not come within the wait.
+    answers_waited_out: u64,
 }
 
 /// Runs the gateway until a signal or `--seconds`.
@@ -85,6 +103,9 @@ pub fn run(args: &GatewayArgs) -> anyhow::Result<()> {
     let stop = proprio_rt::stop_on_signals().context("cannot install signal handler")?;
     let estop =
         proprio_rt::estop_on_sigusr1().context("cannot install the e-stop (SIGUSR1) handler")?;
+    for why in args.rt.apply() {
+        warn!("{why}");
+    }
     let robot: RobotConfig = proprio_config::load(&args.robot)?;
     let mut cfg: GatewayConfig = proprio_config::load(&args.config)?;
     if let Some(port) = &args.port {
@@ -95,6 +116,9 @@ pub fn run(args: &GatewayArgs) -> anyhow::Result<()> {
     }
     if let Some(ms) = args.command_timeout_ms {
         cfg.safety.command_timeout_ms = ms;
+    }
+    if let Some(wake) = &args.wake {
+        cfg.bus.wake = wake.clone();
     }
     proprio_config::check_overrides(
         &cfg,
@@ -107,6 +131,7 @@ pub fn run(args: &GatewayArgs) -> anyhow::Result<()> {
                 "--command-timeout-ms",
                 args.command_timeout_ms.is_some(),
             ),
+            ("bus.wake", "--wake", args.wake.is_some()),
         ],
     )?;
     let map = robot.hardware_map().ok_or_else(|| anyhow!("robot.toml: inconsistent motor_map"))?;
@@ -120,6 +145,8 @@ pub fn run(args: &GatewayArgs) -> anyhow::Result<()> {
         latest: None,
         estop,
         estop_at_us: None,
+        answer_wait_ns: args.answer_wait_us * 1000,
+        answers_waited_out: 0,
     };
     let until = args.seconds.map(|s| Instant::now() + Duration::from_secs_f64(s));
     let stopping = || stop.load(Ordering::Relaxed) || until.is_some_and(|t| Instant::now() >= t);
@@ -186,6 +213,7 @@ pub fn run(args: &GatewayArgs) -> anyhow::Result<()> {
         let mut report =
             GatewayReport::new(&health, before_hello, unexpected, link.bytes_discarded());
         report.estop_at_board_s = ports.estop_at_us.map(|us| us as f64 * 1e-6);
+        report.answers_waited_out = ports.answers_waited_out;
         std::fs::write(path, serde_json::to_string_pretty(&report)?)
             .with_context(|| format!("cannot write the report {}", path.display()))?;
     }
@@ -283,6 +311,12 @@ fn serve(
                                 return;
                             }
                         }
+                        if ports.answer_wait_ns > 0 {
+                            if let Err(e) = wait_for_answer(&mut *ports, state.seq) {
+                                failure = Some(Err(e.into()));
+                                return;
+                            }
+                        }
                         if ports.estop.load(Ordering::Relaxed) {
                             let len = match link.disarm_frame(monotonic_ns(), &mut out) {
                                 Ok(n) => n,
@@ -357,6 +391,26 @@ fn serve(
         if now >= next_health {
             ports.health.send(link.health(true))?;
             next_health = now + health_every;
+        }
+    }
+}
+
+/// With `--answer-wait-us`: waits until the newest command was computed from state `seq` (or a
+/// newer one), for at most the wait; a wait that runs out is counted, and the state is answered
+/// with the newest command there is.
+fn wait_for_answer(ports: &mut Ports, seq: u64) -> Result<(), proprio_bus::BusError> {
+    let deadline = monotonic_ns() + ports.answer_wait_ns;
+    loop {
+        if ports.latest.is_some_and(|c| c.state_seq >= seq) {
+            return Ok(());
+        }
+        let now = monotonic_ns();
+        if now >= deadline {
+            ports.answers_waited_out += 1;
+            return Ok(());
+        }
+        if let Some(c) = ports.commands.wait(Duration::from_nanos(deadline - now))? {
+            ports.latest = Some(c);
         }
     }
 }

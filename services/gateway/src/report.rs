@@ -44,7 +44,9 @@ pub struct GatewayReport {
     pub frame_in_to_out_us: LatencyStats,
     /// Board time of the first state answered under an e-stop (SIGUSR1), s; absent without one.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub estop_at_board_s: Option<f64>,
+    pub estop_at_board_s: Option<f64>,    /// With `--answer-wait-us`: states whose command did not come within the wait.
+    #[serde(default)]
+    pub answers_waited_out: u64,
 }
 
 impl GatewayReport {
@@ -68,6 +70,7 @@ impl GatewayReport {
             round_trip_us: h.round_trip_us,
             frame_in_to_out_us: h.frame_in_to_out_us,
             estop_at_board_s: None,
+            answers_waited_out: 0,
         }
     }
 }

@@ -70,6 +70,9 @@ pub struct ObserverArgs {
     /// (0 to 1000000: at most the gateway's longest command timeout, 1 s).
     #[arg(long, default_value_t = 500, value_parser = proprio_config::cli::count(0u64..=1_000_000))]
     pub command_wait_us: u64,
+    /// Real-time setup of this process: --cpu N, --lock-memory.
+    #[command(flatten)]
+    pub rt: proprio_rt::RtArgs,
 }
 
 /// Counters of the loop.
@@ -107,6 +110,9 @@ pub fn run(args: &ObserverArgs) -> anyhow::Result<()> {
     // First: a Ctrl-C while the observer builds (tens of ms) is a clean stop too, not death by
     // SIGINT.
     let stop = proprio_rt::stop_on_signals().context("cannot install signal handler")?;
+    for why in args.rt.apply() {
+        warn!("{why}");
+    }
     let robot: RobotConfig = proprio_config::load(&args.robot)?;
     let config: ObserverConfig = proprio_config::load(&args.config)?;
     let gait: GaitConfig = proprio_config::load(&args.gait)?;

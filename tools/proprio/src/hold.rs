@@ -47,6 +47,12 @@ pub struct HoldArgs {
     /// Print a JSON summary on stdout at exit.
     #[arg(long)]
     pub json: bool,
+    /// How it waits for each state: `event` (sleep until woken) or `spin` (busy-poll a core).
+    #[arg(long, default_value = "event", value_parser = ["event", "spin"])]
+    pub wake: String,
+    /// Real-time setup of this process: --cpu N, --lock-memory.
+    #[command(flatten)]
+    pub rt: proprio_rt::RtArgs,
 }
 
 /// What the holder saw: its `--json` line, read back by the loopback.
@@ -62,12 +68,16 @@ pub struct HoldSummary {
 }
 
 pub fn run(args: &HoldArgs) -> anyhow::Result<()> {
+    for why in args.rt.apply() {
+        warn!("{why}");
+    }
     let robot: RobotConfig = proprio_config::load(&args.robot)?;
     let p = robot.leg_params();
     let target =
         inverse_kinematics(&p, Vec2::from(args.toe)).context("cannot hold that toe point")?;
     let gains = PdGains { kp: args.kp, kd: args.kd };
-    let bus = Bus::named(&args.prefix, "hold", Wake::Event)?;
+    let wake = if args.wake == "spin" { Wake::Spin } else { Wake::Event };
+    let bus = Bus::named(&args.prefix, "hold", wake)?;
     let states = bus.subscriber::<State>(Topic::State)?;
     let commands = bus.publisher::<Command>(Topic::Command)?;
     let stop = Arc::new(AtomicBool::new(false));

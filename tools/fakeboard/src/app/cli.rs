@@ -143,6 +143,9 @@ pub struct Args {
     /// waited for again until it publishes a newer command.
     #[arg(long, value_name = "MS", default_value_t = PaceRule::default().max_hold_ns / 1_000_000, requires = "pace_prefix", value_parser = cli::count(1u64..=60_000))]
     pub pace_max_ms: u64,
+    /// Real-time setup of this process: --cpu N, --lock-memory.
+    #[command(flatten)]
+    pub rt: proprio_rt::RtArgs,
 }
 
 impl Args {

@@ -50,6 +50,9 @@ const READ_TIMEOUT: Duration = Duration::from_millis(10);
 pub fn run(args: Args) -> Result<()> {
     // First: a signal during start-up is a clean stop too, not death by SIGINT.
     let stop = stop_on_signals()?;
+    for why in args.rt.apply() {
+        warn!("{why}");
+    }
     let robot: RobotConfig = proprio_config::load(&args.robot)?;
     let config = args.board_config()?;
     let pace = args.pace_rule()?;
