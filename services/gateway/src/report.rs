@@ -44,7 +44,8 @@ pub struct GatewayReport {
     pub frame_in_to_out_us: LatencyStats,
     /// Board time of the first state answered under an e-stop (SIGUSR1), s; absent without one.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub estop_at_board_s: Option<f64>,    /// With `--answer-wait-us`: states whose command did not come within the wait.
+    pub estop_at_board_s: Option<f64>,
+    /// With `--answer-wait-us`: states whose command did not come within the wait.
     #[serde(default)]
     pub answers_waited_out: u64,
 }

@@ -182,7 +182,9 @@ impl ProcessRt {
         let cpus = match self.cpus.as_slice() {
             [] => "CPUs unknown".to_owned(),
             [one] => format!("CPU {one}"),
-            many => format!("CPUs {}", many.iter().map(usize::to_string).collect::<Vec<_>>().join(",")),
+            many => {
+                format!("CPUs {}", many.iter().map(usize::to_string).collect::<Vec<_>>().join(","))
+            }
         };
         let locked = match self.locked_kib {
             Some(0) => "memory not locked".to_owned(),

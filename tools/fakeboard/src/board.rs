@@ -429,6 +429,7 @@ impl Board {
                 fell: w.fell(),
                 events: w.events().to_vec(),
             }),
+            loop_timing: None,
         }
     }
 }

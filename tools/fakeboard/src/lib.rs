@@ -18,6 +18,7 @@
 //! | [`pacing`]    | simulation only: the world waits for a stalled host    | —                   |
 //! | [`config`]    | board settings, truth scaling, initial pose            | Table I             |
 //! | [`report`]    | counters, JSON report, sent-frame log                  | —                   |
+//! | [`looptime`]  | `--loop-timing`: state out → its command in            | —                   |
 //! | `proprio_sim::rng` | the seeded noise source, shared with the world | — |
 //!
 //! ```
@@ -35,6 +36,7 @@ pub mod app;
 pub mod board;
 pub mod config;
 pub mod faults;
+pub mod looptime;
 pub mod pacing;
 pub mod physics;
 pub mod report;
@@ -45,6 +47,7 @@ pub mod wiring;
 pub use board::{Board, Inbound, Tick, TickEvents, MAX_FRAMES_PER_TICK, TICK_US};
 pub use config::{parse_truth, BoardConfig, BoardError, InitialPose, TruthScale, TRUTH_KEYS};
 pub use faults::{FaultConfig, Stall, MAX_GARBAGE};
+pub use looptime::LoopTiming;
 pub use pacing::{Hold, PaceCounters, PaceRule, Pacing};
 pub use report::{
     BoardCounters, LinkCounters, Report, RxCounters, SentFrame, SentLog, TruthParams, WorldRecord,

@@ -191,6 +191,9 @@ pub struct Report {
     /// What happened in the scenario's world, when there was one.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub world: Option<WorldRecord>,
+    /// With `--loop-timing`: state frame out → the command computed from it in.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub loop_timing: Option<crate::LoopTiming>,
 }
 
 /// The world's truth at the end of a run.

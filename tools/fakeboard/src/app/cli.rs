@@ -65,6 +65,11 @@ pub struct Args {
     /// Write each truth event of the scenario's world here as a JSON line, as it happens.
     #[arg(long, value_name = "PATH", requires = "scenario")]
     pub truth_log: Option<PathBuf>,
+    /// Time each state frame on the wire → the command computed from it decoded, into the
+    /// report's `loop_timing` (host clock). The command source must stamp the state in its PWM,
+    /// as `proprio bench loop`'s does (`proprio_fakeboard::looptime`).
+    #[arg(long)]
+    pub loop_timing: bool,
     /// Exit after this much board time, s, 0 to 1000000 (default: run until SIGINT/SIGTERM).
     #[arg(long, value_name = "S", value_parser = cli::within(0.0, cli::MAX_SECONDS))]
     pub seconds: Option<f64>,

@@ -22,6 +22,7 @@ use std::sync::Arc;
 use std::thread::JoinHandle;
 use std::time::Duration;
 
+use crate::looptime::{LoopTimer, SentTimes};
 use crate::{Board, BoardConfig, Inbound, PaceRule, Report, SentFrame, SentLog, TICK_US};
 use anyhow::{Context, Result};
 use crossbeam_channel::Receiver;
@@ -59,12 +60,13 @@ pub fn run(args: Args) -> Result<()> {
     let mut board = Board::new(&robot, &config).map_err(|e| args.name_flag(e))?;
     let mut link = open_link(&args)?;
     let mut logs = Logs::create(&args)?;
-    let reader = Reader::start(&link)?;
+    let sent_times = args.loop_timing.then(|| Arc::new(SentTimes::default()));
+    let reader = Reader::start(&link, sent_times.clone())?;
     trace_start(&board, &config, &args);
     let mut pacer = open_pacer(pace.as_ref())?;
 
     let ticks = args.ticks();
-    let mut state = TickState::default();
+    let mut state = TickState { sent_times, ..TickState::default() };
     let mut deadlines = Deadlines::new();
     loop {
         if stop.load(Ordering::Relaxed) {
@@ -83,7 +85,7 @@ pub fn run(args: Args) -> Result<()> {
         }
         deadlines.wait(&mut board, &mut link)?;
     }
-    finish(board, link, reader, pacer, logs, &args)
+    finish(board, link, reader, pacer, logs, &args, state.state_sent)
 }
 
 /// The stop flag, raised by SIGINT or SIGTERM. Any number of them is one clean stop: a
@@ -196,23 +198,28 @@ struct Reader {
     rx: Receiver<Inbound>,
     stop: Arc<AtomicBool>,
     counters: Arc<ReaderCounters>,
-    thread: JoinHandle<DecoderStats>,
+    thread: JoinHandle<(DecoderStats, Option<LoopTimer>)>,
 }
 
 impl Reader {
-    fn start(link: &Link) -> Result<Self> {
+    fn start(link: &Link, sent: Option<Arc<SentTimes>>) -> Result<Self> {
         let (tx, rx) = crossbeam_channel::bounded(CHANNEL_CAPACITY);
         let stop = Arc::new(AtomicBool::new(false));
         let counters = Arc::new(ReaderCounters::default());
-        let thread =
-            reader::spawn(link.reader(READ_TIMEOUT)?, tx, Arc::clone(&stop), Arc::clone(&counters))
-                .context("cannot start the reader thread")?;
+        let thread = reader::spawn(
+            link.reader(READ_TIMEOUT)?,
+            tx,
+            Arc::clone(&stop),
+            Arc::clone(&counters),
+            sent,
+        )
+        .context("cannot start the reader thread")?;
         Ok(Self { rx, stop, counters, thread })
     }
 
-    /// Stops the thread and adds its counters to `link`'s; the decoder's final counters, unless
-    /// it panicked.
-    fn stop(self, link: &mut Link) -> Option<DecoderStats> {
+    /// Stops the thread and adds its counters to `link`'s; the decoder's final counters and the
+    /// loop's timing, unless it panicked.
+    fn stop(self, link: &mut Link) -> Option<(DecoderStats, Option<LoopTimer>)> {
         self.stop.store(true, Ordering::Relaxed);
         let stats = match self.thread.join() {
             Ok(stats) => Some(stats),
@@ -259,6 +266,8 @@ struct TickState {
     state_sent: Option<u64>,
     /// The stall injection is on.
     stalled: bool,
+    /// With `--loop-timing`: each state's send time, for the reader.
+    sent_times: Option<Arc<SentTimes>>,
 }
 
 /// One tick: the board steps on the messages the reader decoded, its events are traced, its
@@ -292,6 +301,9 @@ fn tick(
     link.send(tick.bytes, tick.frames, |f, on_wire| {
         if f.kind == Kind::State && on_wire && !f.dropped {
             state.state_sent = Some(u64::from(f.seq));
+            if let Some(times) = &state.sent_times {
+                times.sent(u64::from(f.seq), clock::now_ns());
+            }
         }
         logs.frame(f, on_wire);
     });
@@ -361,8 +373,9 @@ fn finish(
     pacer: Option<pacer::HostPacer>,
     logs: Logs,
     args: &Args,
+    newest_state: Option<u64>,
 ) -> Result<()> {
-    let rx_stats = reader.stop(&mut link);
+    let (rx_stats, timer) = reader.stop(&mut link).unzip();
     if let Some(p) = &pacer {
         board.note_pacing(p.counters());
     }
@@ -371,6 +384,7 @@ fn finish(
         // Includes anything decoded after the last tick.
         report.board.rx = stats.into();
     }
+    report.loop_timing = timer.flatten().map(|t| t.timing(newest_state));
     logs.finish()?;
     let json = serde_json::to_string_pretty(&report)?;
     if let Some(path) = &args.report {

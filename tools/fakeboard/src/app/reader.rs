@@ -8,9 +8,10 @@ use std::sync::Arc;
 use std::thread::{self, JoinHandle};
 use std::time::Duration;
 
+use crate::looptime::{LoopTimer, SentTimes};
 use crate::Inbound;
 use crossbeam_channel::Sender;
-use proprio_wire::{Decoder, DecoderStats};
+use proprio_wire::{Decoder, DecoderStats, Frame};
 use serialport::TTYPort;
 use tracing::{debug, info};
 
@@ -22,18 +23,22 @@ pub struct ReaderCounters {
     pub channel_full: AtomicU64,
 }
 
-/// Starts the reader; it runs until `stop` and returns the decoder's final counters.
+/// Starts the reader; it runs until `stop` and returns the decoder's final counters, and with
+/// `sent` (`--loop-timing`) the loop's timing, each command decoded timed against the send
+/// time of the state it answers.
 pub fn spawn(
     mut port: TTYPort,
     tx: Sender<Inbound>,
     stop: Arc<AtomicBool>,
     counters: Arc<ReaderCounters>,
-) -> io::Result<JoinHandle<DecoderStats>> {
+    sent: Option<Arc<SentTimes>>,
+) -> io::Result<JoinHandle<(DecoderStats, Option<LoopTimer>)>> {
     thread::Builder::new().name("fakeboard-rx".into()).spawn(move || {
         let mut decoder = Decoder::new();
         let mut last = decoder.stats();
         let mut buf = [0u8; 4096];
         let mut failing = false;
+        let mut timer = sent.as_ref().map(|_| LoopTimer::new());
         let send = |msg: Inbound| {
             if tx.try_send(msg).is_err() {
                 counters.channel_full.fetch_add(1, Ordering::Relaxed);
@@ -46,12 +51,20 @@ pub fn spawn(
                     thread::sleep(Duration::from_millis(5));
                 }
                 Ok(n) => {
+                    let now_ns = proprio_rt::clock::monotonic_ns();
                     if failing {
                         failing = false;
                         info!("serial port readable again");
                     }
                     counters.bytes_read.fetch_add(n as u64, Ordering::Relaxed);
-                    decoder.feed(&buf[..n], |frame, seq| send(Inbound::Frame { frame, seq }));
+                    decoder.feed(&buf[..n], |frame, seq| {
+                        if let (Some(t), Some(sent), Frame::Command(c)) =
+                            (timer.as_mut(), sent.as_deref(), &frame)
+                        {
+                            t.command(&c.pwm, now_ns, sent);
+                        }
+                        send(Inbound::Frame { frame, seq });
+                    });
                     let stats = decoder.stats();
                     if stats != last {
                         last = stats;
@@ -79,6 +92,6 @@ pub fn spawn(
                 }
             }
         }
-        decoder.stats()
+        (decoder.stats(), timer)
     })
 }
