@@ -112,6 +112,15 @@ pub fn lock_memory() -> io::Result<()> {
     Ok(())
 }
 
+/// Unlocks every page of the process (munlockall), undoing [`lock_memory`]; nothing to
+/// report when nothing was locked.
+pub fn unlock_memory() {
+    // SAFETY: munlockall(2) takes no argument and changes no memory of ours.
+    unsafe {
+        libc::munlockall();
+    }
+}
+
 /// The soft `RLIMIT_MEMLOCK` in bytes, `None` when unlimited.
 fn memlock_limit() -> io::Result<Option<u64>> {
     let mut lim = libc::rlimit { rlim_cur: 0, rlim_max: 0 };

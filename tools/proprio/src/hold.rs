@@ -47,6 +47,11 @@ pub struct HoldArgs {
     /// Print a JSON summary on stdout at exit.
     #[arg(long)]
     pub json: bool,
+    /// Command every motor with a small duty stamping the state's sequence number instead of
+    /// the PD's (computed all the same), so that a board with `--loop-timing` can tell which
+    /// state each command answers (`proprio bench loop`; `proprio_fakeboard::looptime`).
+    #[arg(long)]
+    pub stamp_state: bool,
     /// How it waits for each state: `event` (sleep until woken) or `spin` (busy-poll a core).
     #[arg(long, default_value = "event", value_parser = ["event", "spin"])]
     pub wake: String,
@@ -109,6 +114,9 @@ pub fn run(args: &HoldArgs) -> anyhow::Result<()> {
             let out = pd(gains, target, th, dth);
             set_leg_pair(&mut pwm, leg, out.into());
             err = err.max((th - target).abs().max());
+        }
+        if args.stamp_state {
+            pwm = [proprio_fakeboard::looptime::stamp_duty(s.seq); 8];
         }
         sum.commands += 1;
         commands.send(Command {

@@ -15,6 +15,8 @@
 //! - `proprio experiment table2`: the paper's Table II and Figs. 3–4 on the simulated robot.
 //! - `proprio plot`: residuals, PD tracking error and toe force per leg from a recording.
 //! - `proprio sysid`: the leg parameters and delay identified from a free-swing recording.
+//! - `proprio bench loop`: the runtime's loop against raw iceoryx2 and pseudo-terminal round
+//!   trips, measured in one run (`--realtime`: again with SCHED_FIFO, locked memory, pinning).
 //! - `proprio doctor`: whether this computer can hold 1 kHz, each verdict with its fix.
 //! - `proprio stop`: the emergency stop — every running gateway disarms the board.
 //! - `proprio calibrate --port P`: motor bring-up — with the robot held in the air, a small
@@ -29,6 +31,7 @@
 //! alone builds everything a run starts: the supervisor starts `proprio <service>` children
 //! from its own executable.
 
+mod bench;
 mod calibrate;
 mod config_dir;
 mod doctor;
@@ -103,6 +106,9 @@ enum Command {
     Survey(survey_cmd::SurveyArgs),
     /// Identify the leg parameters and the board delay from a free-swing recording (paper II.B).
     Sysid(sysid_cmd::SysidArgs),
+    /// Benchmarks: `bench loop`, the runtime's loop against the raw iceoryx2 and
+    /// pseudo-terminal round trips, in one run.
+    Bench(bench::BenchArgs),
     /// Check this computer for the 1 kHz loop: kernel, real-time limits, CPU governor and
     /// isolation, /dev/shm, the serial port and a timer measurement, each with its fix.
     Doctor(doctor::DoctorArgs),
@@ -162,6 +168,7 @@ fn main() -> ExitCode {
         Command::Plot(args) => plot_cmd::run(&args),
         Command::Sysid(args) => sysid_cmd::run(&args),
         Command::Survey(args) => survey_cmd::run(&args),
+        Command::Bench(args) => bench::run(&args),
         Command::Doctor(args) => doctor::run(&args),
         Command::Stop(args) => stop::run(&args),
         Command::Calibrate(args) => calibrate::run(&args),

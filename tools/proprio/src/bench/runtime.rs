@@ -1,0 +1,184 @@
+//! (c) of `proprio bench loop`: the runtime's own loop — the simulated board on a
+//! pseudo-terminal (`--loop-timing`), the gateway on it and `proprio hold --stamp-state` as
+//! the command source, as processes under a unique prefix with the supervisor's machinery
+//! (`crate::supervise`, as `proprio loopback` starts them). The board times each state frame
+//! out → the command computed from it in (`proprio_fakeboard::looptime`); this process only
+//! watches the gateway's link health until enough states were answered, then stops them (the
+//! board first, so that nothing after the run is timed) and reads their reports.
+
+use super::report::WakeMode;
+use crate::realtime::priority_of;
+use crate::supervise::{
+    read_report, start_all, stop_all, Arg, ChildSpec, Output, Readiness, Service,
+};
+use anyhow::{bail, Context};
+use proprio_bus::{Bus, LatencyStats, LinkHealth, Topic, Wake};
+use proprio_fakeboard::Report as BoardReport;
+use proprio_gateway::GatewayReport;
+use proprio_rt::RtArgs;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+/// Answers beyond the cycles asked for before the run is stopped: the link health the end is
+/// judged by comes every 100 ms, and the board counts a little differently from the gateway.
+const MARGIN: u64 = 300;
+
+/// How one loop row runs.
+pub struct LoopPlan<'a> {
+    pub prefix: &'a str,
+    pub dir: &'a Path,
+    pub robot: &'a PathBuf,
+    pub gateway_config: &'a PathBuf,
+    pub wake: WakeMode,
+    /// The gateway's `--answer-wait-us` (0: it answers at once, pipelined).
+    pub answer_wait_us: u64,
+    pub cycles: u64,
+    /// With `--realtime`: the board's and the command source's setup, and the gateway's.
+    pub realtime: Option<(RtArgs, RtArgs)>,
+}
+
+/// What a loop row gave.
+pub struct LoopMeasured {
+    pub latency: LatencyStats,
+    pub missing: u64,
+    pub answers_waited_out: u64,
+    /// Each process's name and what it got from the OS.
+    pub processes: Vec<(&'static str, proprio_rt::setup::ProcessRt)>,
+}
+
+fn with_rt(mut args: Vec<Arg>, rt: Option<&RtArgs>) -> Vec<Arg> {
+    if let Some(rt) = rt {
+        args.extend(rt.to_args().into_iter().map(Arg::from));
+    }
+    args
+}
+
+pub fn measure(plan: &LoopPlan<'_>, stop: &AtomicBool) -> anyhow::Result<LoopMeasured> {
+    let (board_report, gateway_report) =
+        (plan.dir.join("board.json"), plan.dir.join("gateway.json"));
+    let (board_rt, host_rt) = match &plan.realtime {
+        Some((b, h)) => (Some(b), Some(h)),
+        None => (None, None),
+    };
+    let priority = |name| plan.realtime.as_ref().map(|_| priority_of(name));
+    let wake = plan.wake.name();
+    let board = ChildSpec {
+        ready: Readiness::Pty(Duration::from_secs(10)),
+        // Its report is read from the file: the pretty dump on stderr is left out.
+        output: Output::Prefixed { hide_report_dump: true },
+        realtime: priority("board"),
+        stop_first: true,
+        ..ChildSpec::new(
+            "simulated board",
+            with_rt(
+                vec![
+                    "fakeboard".into(),
+                    "--robot".into(),
+                    plan.robot.into(),
+                    "--loop-timing".into(),
+                    "--report".into(),
+                    (&board_report).into(),
+                ],
+                board_rt,
+            ),
+        )
+    };
+    let gateway = ChildSpec {
+        realtime: priority("gateway"),
+        ..ChildSpec::new(
+            "gateway",
+            with_rt(
+                vec![
+                    "gateway".into(),
+                    "--port".into(),
+                    Arg::BoardPty,
+                    "--prefix".into(),
+                    plan.prefix.into(),
+                    "--config".into(),
+                    plan.gateway_config.into(),
+                    "--robot".into(),
+                    plan.robot.into(),
+                    "--wake".into(),
+                    wake.into(),
+                    "--answer-wait-us".into(),
+                    plan.answer_wait_us.to_string().into(),
+                    "--report".into(),
+                    (&gateway_report).into(),
+                ],
+                host_rt,
+            ),
+        )
+    };
+    // The command source shares the board's CPU: a busy-polling source on the gateway's would
+    // wait behind the gateway's own busy wait for its command (both SCHED_FIFO).
+    let source = ChildSpec {
+        realtime: priority("hold"),
+        ..ChildSpec::new(
+            "command source",
+            with_rt(
+                vec![
+                    "hold".into(),
+                    "--prefix".into(),
+                    plan.prefix.into(),
+                    "--robot".into(),
+                    plan.robot.into(),
+                    "--wake".into(),
+                    wake.into(),
+                    "--stamp-state".into(),
+                ],
+                board_rt,
+            ),
+        )
+    };
+    // Before the children: link health from the gateway's first publication on.
+    let bus = Bus::named(plan.prefix, "bench", Wake::Event)?;
+    let health = bus.subscriber::<LinkHealth>(Topic::Link)?;
+    let mut kids = start_all(&[board, gateway, source], stop, |_| {})?;
+    let processes =
+        kids.iter().map(|k: &Service| (k.name(), proprio_rt::setup::inspect(k.pid()))).collect();
+    wait_for_answers(&mut kids, &health, plan.cycles + MARGIN, stop)?;
+    if let Some(e) = stop_all(&mut kids) {
+        return Err(e);
+    }
+    let board: BoardReport = read_report(&board_report, "simulated board")?;
+    let gateway: GatewayReport = read_report(&gateway_report, "gateway")?;
+    let timing = board
+        .loop_timing
+        .context("the simulated board's report has no loop_timing (was --loop-timing given?)")?;
+    Ok(LoopMeasured {
+        latency: timing.latency_us,
+        missing: timing.missing,
+        answers_waited_out: gateway.answers_waited_out,
+        processes,
+    })
+}
+
+/// Waits until the gateway has answered `answers` states with a fresh command (link health:
+/// commands sent less those zeroed), the children all running; fails on a child's exit, on
+/// `stop`, and after three times the run's length plus a minute.
+fn wait_for_answers(
+    kids: &mut [Service],
+    health: &proprio_bus::Subscriber<LinkHealth>,
+    answers: u64,
+    stop: &AtomicBool,
+) -> anyhow::Result<()> {
+    let end = Instant::now() + Duration::from_millis(3 * answers) + Duration::from_secs(60);
+    let mut fresh = 0;
+    while fresh < answers {
+        if stop.load(Ordering::Relaxed) {
+            bail!("interrupted");
+        }
+        for k in kids.iter_mut() {
+            k.ensure_running()?;
+        }
+        if let Some(h) = health.latest()? {
+            fresh = h.commands_sent.saturating_sub(h.commands_zeroed_by_timeout);
+        }
+        if Instant::now() > end {
+            bail!("the loop answered {fresh} of {answers} states in time; giving up");
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    Ok(())
+}
