@@ -93,7 +93,7 @@ pub fn ratio(rows: &[Row], wake: WakeMode) -> Option<Ratio> {
     let iceoryx2_p99_us = p99(Path::Iceoryx2, Some(wake))?;
     let pty_p99_us = p99(Path::Pty, None)?;
     let raw = iceoryx2_p99_us + pty_p99_us;
-    if !(raw > 0.0) || !loop_p99_us.is_finite() {
+    if raw.is_nan() || raw <= 0.0 || !loop_p99_us.is_finite() {
         return None;
     }
     let ratio = loop_p99_us / raw;
