@@ -8,6 +8,8 @@ const FINE_BINS: usize = 1024;
 const COARSE_WIDTH_US: u64 = 16;
 const COARSE_BINS: usize = 4096;
 const BINS: usize = FINE_BINS + COARSE_BINS + 1;
+/// The lower edge of the overflow bin, µs (66.56 ms): a percentile there means "at least this".
+pub const OVERFLOW_US: f64 = (FINE_BINS as u64 + COARSE_BINS as u64 * COARSE_WIDTH_US) as f64;
 
 #[derive(Debug, Clone)]
 pub struct Histogram {
@@ -109,6 +111,7 @@ mod tests {
         h.record_ns(10_000_000_000); // 10 s: overflow bin, exact max
         assert_eq!(h.quantile_us(0.5), 4992.0);
         assert_eq!(h.stats().max, 10_000_000.0);
+        assert_eq!(h.quantile_us(0.99), OVERFLOW_US);
         assert!(h.quantile_us(1.0) <= 10_000_000.0);
         assert_eq!(Histogram::new().stats(), LatencyStats::default());
     }

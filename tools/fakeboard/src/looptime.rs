@@ -124,6 +124,11 @@ impl LoopTimer {
         Some(ns)
     }
 
+    /// States answered so far.
+    pub fn answered(&self) -> u64 {
+        self.answered
+    }
+
     /// The result, `newest_sent` being the newest state's sequence number at the end (the
     /// newest itself is left out of the count: its answer may still be on its way).
     pub fn timing(&self, newest_sent: Option<u64>) -> LoopTiming {

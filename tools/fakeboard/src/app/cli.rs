@@ -70,6 +70,10 @@ pub struct Args {
     /// as `proprio bench loop`'s does (`proprio_fakeboard::looptime`).
     #[arg(long)]
     pub loop_timing: bool,
+    /// With --loop-timing: stop (as on SIGINT, the report written) once this many states were
+    /// answered, 1 to 100000000.
+    #[arg(long, value_name = "N", requires = "loop_timing", value_parser = cli::count(1u64..=100_000_000))]
+    pub loop_answers: Option<u64>,
     /// Exit after this much board time, s, 0 to 1000000 (default: run until SIGINT/SIGTERM).
     #[arg(long, value_name = "S", value_parser = cli::within(0.0, cli::MAX_SECONDS))]
     pub seconds: Option<f64>,

@@ -61,7 +61,8 @@ pub fn run(args: Args) -> Result<()> {
     let mut link = open_link(&args)?;
     let mut logs = Logs::create(&args)?;
     let sent_times = args.loop_timing.then(|| Arc::new(SentTimes::default()));
-    let reader = Reader::start(&link, sent_times.clone())?;
+    let done = args.loop_answers.map(|n| (n, Arc::clone(&stop)));
+    let reader = Reader::start(&link, sent_times.clone(), done)?;
     trace_start(&board, &config, &args);
     let mut pacer = open_pacer(pace.as_ref())?;
 
@@ -70,7 +71,7 @@ pub fn run(args: Args) -> Result<()> {
     let mut deadlines = Deadlines::new();
     loop {
         if stop.load(Ordering::Relaxed) {
-            info!("signal received: stopping");
+            info!("stopping (a signal, or --loop-answers reached)");
             break;
         }
         if ticks.is_some_and(|n| board.counters().ticks >= n) {
@@ -202,7 +203,11 @@ struct Reader {
 }
 
 impl Reader {
-    fn start(link: &Link, sent: Option<Arc<SentTimes>>) -> Result<Self> {
+    fn start(
+        link: &Link,
+        sent: Option<Arc<SentTimes>>,
+        done: Option<(u64, Arc<AtomicBool>)>,
+    ) -> Result<Self> {
         let (tx, rx) = crossbeam_channel::bounded(CHANNEL_CAPACITY);
         let stop = Arc::new(AtomicBool::new(false));
         let counters = Arc::new(ReaderCounters::default());
@@ -212,6 +217,7 @@ impl Reader {
             Arc::clone(&stop),
             Arc::clone(&counters),
             sent,
+            done,
         )
         .context("cannot start the reader thread")?;
         Ok(Self { rx, stop, counters, thread })

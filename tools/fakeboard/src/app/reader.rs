@@ -25,13 +25,15 @@ pub struct ReaderCounters {
 
 /// Starts the reader; it runs until `stop` and returns the decoder's final counters, and with
 /// `sent` (`--loop-timing`) the loop's timing, each command decoded timed against the send
-/// time of the state it answers.
+/// time of the state it answers; with `done` too, `done.1` is raised once `done.0` states were
+/// answered.
 pub fn spawn(
     mut port: TTYPort,
     tx: Sender<Inbound>,
     stop: Arc<AtomicBool>,
     counters: Arc<ReaderCounters>,
     sent: Option<Arc<SentTimes>>,
+    done: Option<(u64, Arc<AtomicBool>)>,
 ) -> io::Result<JoinHandle<(DecoderStats, Option<LoopTimer>)>> {
     thread::Builder::new().name("fakeboard-rx".into()).spawn(move || {
         let mut decoder = Decoder::new();
@@ -61,7 +63,12 @@ pub fn spawn(
                         if let (Some(t), Some(sent), Frame::Command(c)) =
                             (timer.as_mut(), sent.as_deref(), &frame)
                         {
-                            t.command(&c.pwm, now_ns, sent);
+                            let answered = t.command(&c.pwm, now_ns, sent).is_some();
+                            if let Some((n, flag)) = done.as_ref().filter(|_| answered) {
+                                if t.answered() >= *n {
+                                    flag.store(true, Ordering::Relaxed);
+                                }
+                            }
                         }
                         send(Inbound::Frame { frame, seq });
                     });

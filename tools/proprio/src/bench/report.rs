@@ -3,6 +3,7 @@
 //! `--json` type ([`BenchReport`]) and the table printed. No clock, no process, no I/O.
 
 use proprio_bus::LatencyStats;
+use proprio_rt::latency::OVERFLOW_US;
 use serde::{Deserialize, Serialize};
 
 /// The goal of issue 14: the loop's p99 at most this many times the raw paths' p99s summed.
@@ -171,6 +172,15 @@ pub fn table(r: &BenchReport) -> String {
     out
 }
 
+/// A percentile in the table: whole µs, or `≥66560` in the histogram's overflow bin.
+fn percentile(us: f64) -> String {
+    if us >= OVERFLOW_US {
+        format!("≥{OVERFLOW_US:.0}")
+    } else {
+        format!("{us:.0}")
+    }
+}
+
 fn run_table(run: &Run) -> String {
     let mut out = format!(
         "{}\n{:<40} {:>8} {:>8} {:>8} {:>9} {:>8} {:>8}\n",
@@ -186,11 +196,11 @@ fn run_table(run: &Run) -> String {
     for row in &run.rows {
         let l = &row.latency_us;
         out.push_str(&format!(
-            "{:<40} {:>8.0} {:>8.0} {:>8.0} {:>9.0} {:>8} {:>8}\n",
+            "{:<40} {:>8} {:>8} {:>8} {:>9.0} {:>8} {:>8}\n",
             row.label(),
-            l.p50,
-            l.p99,
-            l.p999,
+            percentile(l.p50),
+            percentile(l.p99),
+            percentile(l.p999),
             l.max,
             l.count,
             row.missing
@@ -280,6 +290,8 @@ mod tests {
             assert!(t.contains(&label), "{label} in\n{t}");
         }
         assert!(t.contains("= 1.50: goal ≤ 1.5 met") && t.contains("= 2.00: goal ≤ 1.5 NOT met"));
+        assert_eq!(percentile(109.6), "110");
+        assert_eq!(percentile(OVERFLOW_US), "≥66560");
         let json = serde_json::to_string(&report).unwrap();
         assert_eq!(serde_json::from_str::<BenchReport>(&json).unwrap(), report);
         assert!(json.contains(r#""path":"loop_pipelined""#), "{json}");

@@ -2,9 +2,9 @@
 //! pseudo-terminal (`--loop-timing`), the gateway on it and `proprio hold --stamp-state` as
 //! the command source, as processes under a unique prefix with the supervisor's machinery
 //! (`crate::supervise`, as `proprio loopback` starts them). The board times each state frame
-//! out → the command computed from it in (`proprio_fakeboard::looptime`); this process only
-//! watches the gateway's link health until enough states were answered, then stops them (the
-//! board first, so that nothing after the run is timed) and reads their reports.
+//! out → the command computed from it in (`proprio_fakeboard::looptime`) and stops by itself
+//! once the cycles asked for were answered (`--loop-answers`), so that nothing after the run is
+//! timed; then the others are stopped and the reports read.
 
 use super::report::WakeMode;
 use crate::realtime::priority_of;
@@ -12,17 +12,13 @@ use crate::supervise::{
     read_report, start_all, stop_all, Arg, ChildSpec, Output, Readiness, Service,
 };
 use anyhow::{bail, Context};
-use proprio_bus::{Bus, LatencyStats, LinkHealth, Topic, Wake};
+use proprio_bus::LatencyStats;
 use proprio_fakeboard::Report as BoardReport;
 use proprio_gateway::GatewayReport;
 use proprio_rt::RtArgs;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
-
-/// Answers beyond the cycles asked for before the run is stopped: the link health the end is
-/// judged by comes every 100 ms, and the board counts a little differently from the gateway.
-const MARGIN: u64 = 300;
 
 /// How one loop row runs.
 pub struct LoopPlan<'a> {
@@ -77,6 +73,8 @@ pub fn measure(plan: &LoopPlan<'_>, stop: &AtomicBool) -> anyhow::Result<LoopMea
                     "--robot".into(),
                     plan.robot.into(),
                     "--loop-timing".into(),
+                    "--loop-answers".into(),
+                    plan.cycles.to_string().into(),
                     "--report".into(),
                     (&board_report).into(),
                 ],
@@ -131,13 +129,10 @@ pub fn measure(plan: &LoopPlan<'_>, stop: &AtomicBool) -> anyhow::Result<LoopMea
             ),
         )
     };
-    // Before the children: link health from the gateway's first publication on.
-    let bus = Bus::named(plan.prefix, "bench", Wake::Event)?;
-    let health = bus.subscriber::<LinkHealth>(Topic::Link)?;
     let mut kids = start_all(&[board, gateway, source], stop, |_| {})?;
     let processes =
         kids.iter().map(|k: &Service| (k.name(), proprio_rt::setup::inspect(k.pid()))).collect();
-    wait_for_answers(&mut kids, &health, plan.cycles + MARGIN, stop)?;
+    wait_for_board(&mut kids, plan.cycles, stop)?;
     if let Some(e) = stop_all(&mut kids) {
         return Err(e);
     }
@@ -154,31 +149,28 @@ pub fn measure(plan: &LoopPlan<'_>, stop: &AtomicBool) -> anyhow::Result<LoopMea
     })
 }
 
-/// Waits until the gateway has answered `answers` states with a fresh command (link health:
-/// commands sent less those zeroed), the children all running; fails on a child's exit, on
-/// `stop`, and after three times the run's length plus a minute.
-fn wait_for_answers(
-    kids: &mut [Service],
-    health: &proprio_bus::Subscriber<LinkHealth>,
-    answers: u64,
-    stop: &AtomicBool,
-) -> anyhow::Result<()> {
+/// Waits until the board has exited by itself (`--loop-answers` reached) while the others run;
+/// fails on its failure, another child's exit, `stop`, and after three times the run's length
+/// plus a minute.
+fn wait_for_board(kids: &mut [Service], answers: u64, stop: &AtomicBool) -> anyhow::Result<()> {
     let end = Instant::now() + Duration::from_millis(3 * answers) + Duration::from_secs(60);
-    let mut fresh = 0;
-    while fresh < answers {
+    let [board, others @ ..] = kids else { bail!("no board") };
+    loop {
         if stop.load(Ordering::Relaxed) {
             bail!("interrupted");
         }
-        for k in kids.iter_mut() {
+        if let Some(status) = board.exited()? {
+            if !status.success() {
+                bail!("the {} failed ({status})", board.name());
+            }
+            return Ok(());
+        }
+        for k in others.iter_mut() {
             k.ensure_running()?;
         }
-        if let Some(h) = health.latest()? {
-            fresh = h.commands_sent.saturating_sub(h.commands_zeroed_by_timeout);
-        }
         if Instant::now() > end {
-            bail!("the loop answered {fresh} of {answers} states in time; giving up");
+            bail!("the loop did not answer {answers} states in time; giving up");
         }
         std::thread::sleep(Duration::from_millis(20));
     }
-    Ok(())
 }
