@@ -15,6 +15,7 @@ use anyhow::{bail, Context};
 use proprio_bus::LatencyStats;
 use proprio_fakeboard::Report as BoardReport;
 use proprio_gateway::GatewayReport;
+use proprio_rt::setup::ProcessRt;
 use proprio_rt::RtArgs;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -40,7 +41,7 @@ pub struct LoopMeasured {
     pub missing: u64,
     pub answers_waited_out: u64,
     /// Each process's name and what it got from the OS.
-    pub processes: Vec<(&'static str, proprio_rt::setup::ProcessRt)>,
+    pub processes: Vec<(&'static str, ProcessRt)>,
 }
 
 fn with_rt(mut args: Vec<Arg>, rt: Option<&RtArgs>) -> Vec<Arg> {
@@ -130,9 +131,7 @@ pub fn measure(plan: &LoopPlan<'_>, stop: &AtomicBool) -> anyhow::Result<LoopMea
         )
     };
     let mut kids = start_all(&[board, gateway, source], stop, |_| {})?;
-    let processes =
-        kids.iter().map(|k: &Service| (k.name(), proprio_rt::setup::inspect(k.pid()))).collect();
-    wait_for_board(&mut kids, plan.cycles, stop)?;
+    let processes = wait_for_board(&mut kids, plan.cycles, stop)?;
     if let Some(e) = stop_all(&mut kids) {
         return Err(e);
     }
@@ -151,11 +150,24 @@ pub fn measure(plan: &LoopPlan<'_>, stop: &AtomicBool) -> anyhow::Result<LoopMea
 
 /// Waits until the board has exited by itself (`--loop-answers` reached) while the others run;
 /// fails on its failure, another child's exit, `stop`, and after three times the run's length
-/// plus a minute.
-fn wait_for_board(kids: &mut [Service], answers: u64, stop: &AtomicBool) -> anyhow::Result<()> {
-    let end = Instant::now() + Duration::from_millis(3 * answers) + Duration::from_secs(60);
+/// plus a minute. What each child got from the OS, read half a second into the run (once each
+/// has set itself up).
+fn wait_for_board(
+    kids: &mut [Service],
+    answers: u64,
+    stop: &AtomicBool,
+) -> anyhow::Result<Vec<(&'static str, ProcessRt)>> {
+    let start = Instant::now();
+    let end = start + Duration::from_millis(3 * answers) + Duration::from_secs(60);
+    let mut got = Vec::new();
     let [board, others @ ..] = kids else { bail!("no board") };
     loop {
+        if got.is_empty() && start.elapsed() >= Duration::from_millis(500) {
+            got = std::iter::once(&*board)
+                .chain(others.iter())
+                .map(|k| (k.name(), proprio_rt::setup::inspect(k.pid())))
+                .collect();
+        }
         if stop.load(Ordering::Relaxed) {
             bail!("interrupted");
         }
@@ -163,7 +175,10 @@ fn wait_for_board(kids: &mut [Service], answers: u64, stop: &AtomicBool) -> anyh
             if !status.success() {
                 bail!("the {} failed ({status})", board.name());
             }
-            return Ok(());
+            if got.is_empty() {
+                bail!("the {} stopped within half a second", board.name());
+            }
+            return Ok(got);
         }
         for k in others.iter_mut() {
             k.ensure_running()?;
