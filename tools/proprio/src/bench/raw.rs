@@ -228,7 +228,7 @@ pub fn pty(
     stop: &AtomicBool,
 ) -> anyhow::Result<(LatencyStats, u64)> {
     let [out_len, back_len] = bytes;
-    if out_len < 8 || back_len < 8 || back_len > 256 {
+    if out_len < 8 || !(8..=256).contains(&back_len) {
         bail!("pty messages of {out_len} and {back_len} bytes cannot carry a sequence number");
     }
     let mut out = vec![0x55u8; out_len];
