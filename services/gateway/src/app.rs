@@ -8,8 +8,9 @@
 //!    speaking another protocol version ends the gateway with an error saying so;
 //! 4. serve: every state frame is published on `<prefix>/state` and answered with one command
 //!    frame (with `--answer-wait-us`, once the command computed from it came or the wait ran
-//!    out; by default at once, with the newest command); link health goes out every `health_period_ms`. A board silent for
-//!    `silence_timeout_ms` is named in a warning and asked for its hello again (step 3);
+//!    out; by default at once, with the newest command); link health goes out every
+//!    `health_period_ms`. A board silent for `silence_timeout_ms` is named in a warning and
+//!    asked for its hello again (step 3);
 //! 5. on SIGINT/SIGTERM (or `--seconds`), send a disarming zero command (counted as sent, not
 //!    as a timeout), write the report. A refused board is sent nothing more.
 //!
@@ -311,12 +312,6 @@ fn serve(
                                 return;
                             }
                         }
-                        if ports.answer_wait_ns > 0 {
-                            if let Err(e) = wait_for_answer(&mut *ports, state.seq) {
-                                failure = Some(Err(e.into()));
-                                return;
-                            }
-                        }
                         if ports.estop.load(Ordering::Relaxed) {
                             let len = match link.disarm_frame(monotonic_ns(), &mut out) {
                                 Ok(n) => n,
@@ -339,6 +334,13 @@ fn serve(
                                 );
                             }
                             return;
+                        }
+                        // After the e-stop's check: an e-stop never waits for a command.
+                        if ports.answer_wait_ns > 0 {
+                            if let Err(e) = wait_for_answer(&mut *ports, state.seq) {
+                                failure = Some(Err(e.into()));
+                                return;
+                            }
                         }
                         let answer =
                             link.answer(&state, ports.latest.as_ref(), monotonic_ns(), &mut out);
