@@ -48,7 +48,8 @@ pub enum BenchCommand {
 
 #[derive(Args, Debug)]
 pub struct LoopArgs {
-    /// Cycles measured per row, 1000 to 10000000 (after 200 of warm-up).
+    /// Cycles answered per row, 1000 to 10000000 (after 200 of warm-up; the cycles that got no
+    /// answer are counted besides, as missing).
     #[arg(long, default_value_t = 10_000, allow_hyphen_values = true,
           value_parser = cli::count(1000u64..=10_000_000))]
     pub cycles: u64,

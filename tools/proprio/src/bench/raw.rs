@@ -106,10 +106,10 @@ pub fn on_thread(
     })
 }
 
-/// Runs `WARMUP + cycles` cycles, one per `period_ns` on absolute deadlines (a deadline more
-/// than two periods past is let slip, as the board does); `once(seq)` runs one and gives its
-/// latency, ns, or `None` when it got no answer. The latencies and missing cycles after the
-/// warm-up.
+/// Runs `WARMUP` cycles, then cycles until `cycles` were answered (at most twice `cycles`),
+/// one per `period_ns` on absolute deadlines (a deadline more than two periods past is let
+/// slip, as the board does); `once(seq)` runs one and gives its latency, ns, or `None` when it
+/// got no answer. The latencies and missing cycles after the warm-up.
 pub fn paced(
     cycles: u64,
     period_ns: u64,
@@ -120,7 +120,8 @@ pub fn paced(
     let mut hist = Histogram::new();
     let mut missing = 0;
     let mut next = monotonic_ns();
-    for k in 0..WARMUP + cycles {
+    let mut k = 0;
+    while k < WARMUP || (hist.count() < cycles && k < WARMUP + 2 * cycles) {
         if stop.load(Ordering::Relaxed) {
             bail!("interrupted");
         }
@@ -137,6 +138,7 @@ pub fn paced(
                 None => missing += 1,
             }
         }
+        k += 1;
     }
     Ok((hist.stats(), missing))
 }
@@ -325,11 +327,15 @@ mod tests {
             Ok((seq % 5 != 0).then_some(3_000))
         })
         .unwrap();
-        assert_eq!(seen.len() as u64, WARMUP + 20);
         assert_eq!(seen[0], 7);
-        // After the warm-up, seqs 207..227: 210, 215, 220, 225 unanswered.
-        assert_eq!((stats.count, missing), (16, 4));
+        // After the warm-up, from seq 207 on until 20 were answered: 210, 215, 220, 225, 230
+        // unanswered, the last one 231.
+        assert_eq!((stats.count, missing), (20, 5));
+        assert_eq!(seen.len() as u64, WARMUP + 25);
         assert_eq!(stats.p50, 3.0);
+        // Nothing answered: it gives up after twice the cycles.
+        let (none, missing) = paced(10, 10_000, 0, &stop, |_| Ok(None)).unwrap();
+        assert_eq!((none.count, missing), (0, 20));
         stop.store(true, Ordering::Relaxed);
         assert!(paced(1, 1, 0, &stop, |_| Ok(None)).is_err());
     }

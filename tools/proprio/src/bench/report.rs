@@ -53,7 +53,8 @@ pub struct Row {
     pub wake: Option<WakeMode>,
     /// Round trip (a, b) or state out → its command in (c), µs.
     pub latency_us: LatencyStats,
-    /// Cycles that got no answer (within 50 ms for a and b; ever, for c).
+    /// Cycles that got no answer (within 50 ms for a and b; ever, for c), besides the
+    /// `latency_us.count` answered (each row runs until the cycles asked were answered).
     pub missing: u64,
 }
 
@@ -147,7 +148,7 @@ impl Run {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct BenchReport {
-    /// Cycles measured per row (at least).
+    /// Cycles answered per row (at least).
     pub cycles: u64,
     /// Pace of the raw round trips, Hz; the loop runs at the board's 1 kHz.
     pub rate_hz: f64,
