@@ -48,6 +48,17 @@ pub struct HoldArgs {
     /// Print a JSON summary on stdout at exit.
     #[arg(long)]
     pub json: bool,
+    /// Command every motor with a small duty stamping the state's sequence number instead of
+    /// the PD's (computed all the same), so that a board with `--loop-timing` can tell which
+    /// state each command answers (`proprio bench loop`; `proprio_fakeboard::looptime`).
+    #[arg(long)]
+    pub stamp_state: bool,
+    /// How it waits for each state: `event` (sleep until woken) or `spin` (busy-poll a core).
+    #[arg(long, default_value = "event", value_parser = ["event", "spin"])]
+    pub wake: String,
+    /// Real-time setup of this process: --cpu N, --lock-memory.
+    #[command(flatten)]
+    pub rt: proprio_rt::RtArgs,
 }
 
 /// What the holder saw: its `--json` line, read back by the loopback.
@@ -63,12 +74,16 @@ pub struct HoldSummary {
 }
 
 pub fn run(args: &HoldArgs) -> anyhow::Result<()> {
+    for why in args.rt.apply() {
+        warn!("{why}");
+    }
     let robot: RobotConfig = proprio_config::load(&args.robot)?;
     let p = robot.leg_params();
     let target =
         inverse_kinematics(&p, Vec2::from(args.toe)).context("cannot hold that toe point")?;
     let gains = PdGains { kp: args.kp, kd: args.kd };
-    let bus = Bus::named(&args.prefix, "hold", Wake::Event)?;
+    let wake = if args.wake == "spin" { Wake::Spin } else { Wake::Event };
+    let bus = Bus::named(&args.prefix, "hold", wake)?;
     let states = bus.subscriber::<State>(Topic::State)?;
     let commands = bus.publisher::<Command>(Topic::Command)?;
     let stop = Arc::new(AtomicBool::new(false));
@@ -100,6 +115,9 @@ pub fn run(args: &HoldArgs) -> anyhow::Result<()> {
             let out = pd(gains, target, th, dth);
             set_leg_pair(&mut pwm, leg, out.into());
             err = err.max((th - target).abs().max());
+        }
+        if args.stamp_state {
+            pwm = [proprio_fakeboard::looptime::stamp_duty(s.seq); 8];
         }
         sum.commands += 1;
         commands.send(Command {

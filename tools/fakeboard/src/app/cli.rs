@@ -65,6 +65,15 @@ pub struct Args {
     /// Write each truth event of the scenario's world here as a JSON line, as it happens.
     #[arg(long, value_name = "PATH", requires = "scenario")]
     pub truth_log: Option<PathBuf>,
+    /// Time each state frame on the wire → the command computed from it decoded, into the
+    /// report's `loop_timing` (host clock). The command source must stamp the state in its PWM,
+    /// as `proprio bench loop`'s does (`proprio_fakeboard::looptime`).
+    #[arg(long)]
+    pub loop_timing: bool,
+    /// With --loop-timing: stop (as on SIGINT, the report written) once this many states were
+    /// answered, 1 to 100000000.
+    #[arg(long, value_name = "N", requires = "loop_timing", value_parser = cli::count(1u64..=100_000_000))]
+    pub loop_answers: Option<u64>,
     /// Exit after this much board time, s, 0 to 1000000 (default: run until SIGINT/SIGTERM).
     #[arg(long, value_name = "S", value_parser = cli::within(0.0, cli::MAX_SECONDS))]
     pub seconds: Option<f64>,
@@ -143,6 +152,9 @@ pub struct Args {
     /// waited for again until it publishes a newer command.
     #[arg(long, value_name = "MS", default_value_t = PaceRule::default().max_hold_ns / 1_000_000, requires = "pace_prefix", value_parser = cli::count(1u64..=60_000))]
     pub pace_max_ms: u64,
+    /// Real-time setup of this process: --cpu N, --lock-memory.
+    #[command(flatten)]
+    pub rt: proprio_rt::RtArgs,
 }
 
 impl Args {
