@@ -136,8 +136,7 @@ impl LegKinematics {
         let r = l1 * cp + s;
         let dr = -l1 * sp - l1 * l1 * sp * cp * inv_s;
         let cos2 = cp * cp - sp * sp;
-        let ddr = -l1 * cp
-            - l1 * l1 * inv_s * (cos2 + l1 * l1 * sp * sp * cp * cp * inv_s * inv_s);
+        let ddr = -l1 * cp - l1 * l1 * inv_s * (cos2 + l1 * l1 * sp * sp * cp * cp * inv_s * inv_s);
 
         let (sf, cf) = phi.sin_cos();
         let (uf, wf) = (Vec2::new(sf, -cf), Vec2::new(cf, sf));
