@@ -86,9 +86,9 @@ pub struct WorldSpec {
     /// identification and Table II set-up); default false.
     pub fixed_body: bool,
     /// Physics substeps per 1 ms tick; default 10 (0.1 ms). Not 5: at 0.2 ms the world costs
-    /// half as much, but the brick scenario's climb changed (`stairs-obstacle.toml`, seeds
-    /// 1–40: 22 of 40 to the top against 31 at 0.1 ms; why is not known — the contact law's
-    /// caps depend on the substep), docs/results.md §Lockstep speed.
+    /// half as much, but the brick scenario climbed less often (`stairs-obstacle.toml`, seeds
+    /// 1–80: 61 % to the top against 74 % at 0.1 ms and 70 % at 0.05 ms; why is not known —
+    /// the contact law's caps depend on the substep), docs/results.md §Lockstep speed.
     pub substeps: u32,
 }
 
