@@ -636,10 +636,10 @@ impl Behavior {
                 target.toe = crate::legs::blend(self.bound_end[l], target.toe, s);
             }
             // Only the swing is placed: a standing toe held off the edge pushes the body back.
-            let least = self.terrain.nosing_limit(l, pitch, self.climb.nosing_margin);
-            let placing = self.climb.nosing_margin > 0.0 && trot.in_expected_flight(phase);
-            if let (Some(least), true) = (least, placing) {
-                target.toe.x = target.toe.x.max(least);
+            if self.climb.nosing_margin > 0.0 && trot.in_expected_flight(phase) {
+                if let Some(least) = self.terrain.nosing_limit(l, pitch, self.climb.nosing_margin) {
+                    target.toe.x = target.toe.x.max(least);
+                }
             }
             target
         };

@@ -19,7 +19,7 @@ use std::io;
 pub const STACK_PREFAULT_BYTES: usize = 256 * 1024;
 
 /// Linux's `CAP_IPC_LOCK` capability number (capabilities(7)).
-const CAP_IPC_LOCK: u32 = 14;
+pub const CAP_IPC_LOCK: u32 = 14;
 
 /// The real-time flags every service takes.
 #[derive(clap::Args, Debug, Clone, Copy, Default, PartialEq, Eq)]

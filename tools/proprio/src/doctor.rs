@@ -210,14 +210,10 @@ fn show_limit(v: u64) -> String {
     }
 }
 
-/// Whether this process has CAP_SYS_NICE in its effective set (root usually does).
-fn has_cap_sys_nice() -> bool {
-    let Some(status) = read_trimmed("/proc/self/status") else { return false };
-    status
-        .lines()
-        .find_map(|l| l.strip_prefix("CapEff:"))
-        .and_then(|hex| u64::from_str_radix(hex.trim(), 16).ok())
-        .is_some_and(|caps| caps & (1 << CAP_SYS_NICE) != 0)
+/// Whether this process has capability `cap` in its effective set (root usually does).
+fn has_cap(cap: u32) -> bool {
+    read_trimmed("/proc/self/status")
+        .is_some_and(|status| proprio_rt::setup::has_capability(&status, cap))
 }
 
 fn rtprio(priority: i32) -> Check {
@@ -228,7 +224,7 @@ fn rtprio(priority: i32) -> Check {
         return check("real-time priority", Verdict::Fail, "getrlimit failed".into(), fix);
     };
     let found = format!("RLIMIT_RTPRIO soft {} hard {}", show_limit(soft), show_limit(hard));
-    if has_cap_sys_nice() {
+    if has_cap(CAP_SYS_NICE) {
         check("real-time priority", Verdict::Ok, format!("CAP_SYS_NICE; {found}"), "")
     } else if soft >= need {
         check("real-time priority", Verdict::Ok, found, "")
@@ -248,24 +244,15 @@ fn memlock() -> Check {
         return check("locked memory", Verdict::Fail, "getrlimit failed".into(), fix);
     };
     let found = format!("RLIMIT_MEMLOCK soft {} hard {}", show_limit(soft), show_limit(hard));
-    // The services do not call mlockall(2) themselves (yet): a low limit costs nothing today,
-    // but it is what keeps a future mlockall, and the page faults it prevents, possible.
-    if soft == libc::RLIM_INFINITY || soft >= 1 << 30 || has_cap_ipc_lock() {
+    // A service's `--lock-memory` locks only with CAP_IPC_LOCK or no limit at all
+    // (`proprio_rt::setup::lock_refusal`); 1 GiB is passed here as enough for the services'
+    // memory, but `--lock-memory` still refuses under it.
+    if soft == libc::RLIM_INFINITY || soft >= 1 << 30 || has_cap(proprio_rt::setup::CAP_IPC_LOCK) {
         check("locked memory", Verdict::Ok, found, "")
     } else {
         let found = format!("{found}: too little to lock the services' memory");
         check("locked memory", Verdict::Warn, found, fix)
     }
-}
-
-fn has_cap_ipc_lock() -> bool {
-    const CAP_IPC_LOCK: u32 = 14;
-    let Some(status) = read_trimmed("/proc/self/status") else { return false };
-    status
-        .lines()
-        .find_map(|l| l.strip_prefix("CapEff:"))
-        .and_then(|hex| u64::from_str_radix(hex.trim(), 16).ok())
-        .is_some_and(|caps| caps & (1 << CAP_IPC_LOCK) != 0)
 }
 
 fn governor() -> Check {

@@ -14,7 +14,7 @@ use proprio_rt::monotonic_ns;
 use proprio_rt::setup::{cpus_of, locked_kib, ProcessRt};
 use proprio_rt::{Histogram, RtArgs};
 use serialport::{SerialPort, TTYPort};
-use std::io::{ErrorKind, Read, Write};
+use std::io::Write;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 use tracing::warn;
@@ -256,15 +256,8 @@ pub fn pty(
                 return Ok(None);
             }
             master.set_timeout(Duration::from_nanos(patience_ns - waited))?;
-            match master.read(&mut pending[have..]) {
-                Ok(n) => have += n,
-                Err(e)
-                    if matches!(
-                        e.kind(),
-                        ErrorKind::TimedOut | ErrorKind::WouldBlock | ErrorKind::Interrupted
-                    ) => {}
-                Err(e) => return Err(e).context("cannot read the pseudo-terminal"),
-            }
+            have += proprio_gateway::app::read_some(master, &mut pending[have..])
+                .context("cannot read the pseudo-terminal")?;
         }
     };
     let first = connect(stop, |seq| round_trip(seq, 10_000_000))?;
