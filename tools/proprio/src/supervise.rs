@@ -251,12 +251,12 @@ impl Service {
                         .wait()
                         .with_context(|| format!("cannot wait for the {}", self.name()))?;
                     self.drain();
-                    bail!("the {} exited unexpectedly ({status})", self.name());
+                    return Err(self.exited_while_starting(status, stop));
                 }
             }
             if let Some(status) = self.exited()? {
                 self.drain();
-                bail!("the {} exited unexpectedly ({status})", self.name());
+                return Err(self.exited_while_starting(status, stop));
             }
             if Instant::now() > end {
                 bail!("the {} did not report {what} within {timeout:?}", self.name());
@@ -274,6 +274,17 @@ impl Service {
             }
         }
         Ok(self.pending.drain(..).collect())
+    }
+
+    /// Why a child that exited before it was ready ended the start: the user's interrupt when
+    /// one came meanwhile (a Ctrl-C at a terminal reaches the whole process group, and a child
+    /// that has not installed its handler yet dies of it), else its unexpected exit.
+    fn exited_while_starting(&self, status: ExitStatus, stop: &AtomicBool) -> anyhow::Error {
+        if stop.load(Ordering::Relaxed) {
+            anyhow!("interrupted while the {} was starting", self.name())
+        } else {
+            anyhow!("the {} exited unexpectedly ({status})", self.name())
+        }
     }
 
     /// Waits until everything an exited child wrote has been streamed and its statuses read
