@@ -644,9 +644,18 @@ impl Behavior {
             target
         };
         match self.mode {
-            Mode::Stand | Mode::Done | Mode::Refused => {
+            Mode::Stand | Mode::Done => {
                 status.gait = GaitId::None.code();
                 stand
+            }
+            Mode::Refused => {
+                // From where the bound left the toes (the front ones high on the riser's face:
+                // a jump to the stand pushed the body back over) down to the stand, the toes
+                // ahead of the hips.
+                status.gait = GaitId::None.code();
+                let stand = Vec2::new(self.climb.refused_toe_x, -self.climb.stand_depth);
+                let s = t / (self.climb.tread_trot_blend_ms * 1e-3).max(1e-3);
+                LegTarget::at(crate::legs::blend(self.bound_end[l], stand, s), self.ground.gains())
             }
             Mode::Trot if self.ramp.is_some() => {
                 // The identification swing: no gait the observer has a reference of.

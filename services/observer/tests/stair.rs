@@ -97,11 +97,21 @@ fn a_riser_that_stays_gives_one_event_per_cycle() {
 
 #[test]
 fn floor_met_at_touchdown_is_no_stair() {
-    // A floor 9 mm above the bottom edge: every toe lands on it a little before its scheduled
+    // A floor 9 mm above the lowest point of the toe's path in free air (the PD leaves it short
+    // of the triangle's bottom edge): every toe lands on it a little before its scheduled
     // touchdown and stands on it through the stance, with large offline residuals there.
+    let lowest = std::cell::Cell::new(0.0f64);
+    let track = |leg: usize, t: f64, _: &LegState, k: &LegKinematics| {
+        if leg == 0 && t >= APPEAR {
+            lowest.set(lowest.get().min(k.toe.y));
+        }
+        Vec2::zeros()
+    };
+    trot(&track, 1);
+    let height = lowest.get() + 0.009;
     let floor = |_: usize, t: f64, s: &LegState, k: &LegKinematics| {
         if t >= APPEAR {
-            half_plane(k, s, Vec2::new(0.0, 1.0), -0.165)
+            half_plane(k, s, Vec2::new(0.0, 1.0), height)
         } else {
             Vec2::zeros()
         }

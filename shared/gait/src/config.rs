@@ -221,6 +221,7 @@ impl Validate for ClimbConfig {
         c.within("climb.nosing_margin", self.nosing_margin, 0.0, 0.2);
         c.within("climb.climb_attempts", f64::from(self.climb_attempts), 1.0, 100.0);
         c.within("climb.over_riser_min", self.over_riser_min, -0.1, 0.1);
+        c.within("climb.refused_toe_x", self.refused_toe_x, -0.1, 0.1);
         c.within("climb.riser_behind_max", self.riser_behind_max, 0.0, 0.3);
         c.within("climb.elevator_lift", self.elevator_lift, 0.0, 0.2);
         c.within("climb.elevator_ms", self.elevator_ms, 0.0, 10_000.0);
@@ -340,6 +341,9 @@ pub struct ClimbConfig {
     /// the riser they met (as felt, by leg odometry; m) were held by it: the riser is above
     /// the swing, the bound is given up and the climb refuses it (mode `refused`).
     pub over_riser_min: f64,
+    /// Refused, the robot stands with every toe this far ahead of its hip (m): the front toes
+    /// are at the riser's face, and the body's front, ahead of the front hips, stays off it.
+    pub refused_toe_x: f64,
     /// The pitch limiter on the stairs: above `pitch_max_deg` the front toes stand shallower and
     /// the rear toes deeper by `posture_gain` m per rad over it, at most `posture_max` m,
     /// low-passed with `posture_tau_ms`.
