@@ -8,7 +8,7 @@
 
 mod common;
 
-use common::{config, proprio, realtime_slot, unique_prefix, Proc};
+use common::{config, proprio, realtime_slot, unique_prefix, Proc, TempDir};
 use proprio_bus::{Bus, Command as BusCommand, State as BusState, Topic, Wake};
 use proprio_wire::{encode, Decoder, Frame, Hello, Role, State, Status, MAX_FRAME};
 use serialport::{SerialPort, TTYPort};
@@ -170,6 +170,59 @@ fn killed_command_source_is_zeroed(name: &str, board_us: fn(u32) -> u64) {
         }
     }
     assert!(checked > 200, "too few replies after the timeout to judge ({checked})");
+}
+
+/// The gateway waiting for each state's own command (`--answer-wait-us 500`) against a
+/// `proprio hold`: its report's lag histogram counts every state answered once — lags for the
+/// fresh commands, `none` for the zeroed ones. How many come within the wait depends on this
+/// machine's load, so no share of same-cycle answers is asserted.
+#[test]
+fn the_lag_histogram_counts_every_state_answered_once() {
+    let _slot = realtime_slot();
+    let prefix = unique_prefix("lag");
+    let dir = TempDir::new("gateway-lag");
+    let report = dir.path("gateway.json");
+    let mut board = Board::new();
+    let mut cmd = proprio();
+    cmd.args(["gateway", "--port", &board.path, "--prefix", &prefix, "--answer-wait-us", "500"])
+        .arg("--config")
+        .arg(config("gateway.toml"))
+        .arg("--robot")
+        .arg(config("robot.toml"))
+        .arg("--report")
+        .arg(&report)
+        .stderr(Stdio::null());
+    let mut gw = Proc::spawn("gateway", cmd);
+    board.handshake(Hello::new(Role::Board, 1));
+    let mut holder_cmd = proprio();
+    holder_cmd.args(["hold", "--prefix", &prefix]).arg("--robot").arg(config("robot.toml"));
+    let _holder = Proc::spawn("hold", holder_cmd);
+
+    const STATES: u32 = 1500;
+    let mut driving = 0u64;
+    for seq in 1..=STATES {
+        board.send(state_frame(u64::from(seq) * 1000), seq);
+        let reply = loop {
+            match board.receive(Duration::from_secs(2)).expect("one command frame per state frame")
+            {
+                Frame::Command(c) => break c,
+                _ => continue,
+            }
+        };
+        driving += u64::from(reply.duty().iter().any(|&d| d != 0.0));
+        std::thread::sleep(Duration::from_millis(1));
+    }
+    assert!(gw.stop(Duration::from_secs(10)).success());
+    let r: proprio_gateway::GatewayReport =
+        serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+    let lag = r.command_lag;
+    assert!(driving > 0, "the holder's commands never reached the board");
+    assert_eq!(lag.answered(), u64::from(STATES), "{lag:?}");
+    // Every frame sent answered a state, but the disarm at exit.
+    assert_eq!(r.commands_sent, lag.answered() + 1, "{r:?}");
+    assert_eq!(lag.none, r.commands_zeroed_by_timeout, "{r:?}");
+    assert!(lag.with_command() >= driving, "{lag:?}, {driving} replies with PWM");
+    assert!(r.answers_waited_out <= u64::from(STATES));
 }
 
 #[test]

@@ -7,8 +7,9 @@
 //! 3. send the host hello (again every `hello_timeout_ms` until the board answers); a board
 //!    speaking another protocol version ends the gateway with an error saying so;
 //! 4. serve: every state frame is published on `<prefix>/state` and answered with one command
-//!    frame (with `--answer-wait-us`, once the command computed from it came or the wait ran
-//!    out; by default at once, with the newest command); link health goes out every
+//!    frame (with `bus.answer_wait_us` or `--answer-wait-us`, once the command computed from
+//!    it came or the wait ran out; by default at once, with the newest command); link health,
+//!    with the lag of the answers in board ticks (`command_lag`), goes out every
 //!    `health_period_ms`. A board silent for `silence_timeout_ms` is named in a warning and
 //!    asked for its hello again (step 3);
 //! 5. on SIGINT/SIGTERM (or `--seconds`), send a disarming zero command (counted as sent, not
@@ -67,10 +68,11 @@ pub struct GatewayArgs {
     pub wake: Option<String>,
     /// Wait up to this long, µs, after publishing a state for the command computed from it,
     /// and answer the state with that command (else, after the wait, with the newest one).
-    /// 0, the default: answer at once with the newest command, which then acts one state
-    /// later (docs/design.md §Processes) and the gateway never waits on a command source.
-    #[arg(long, default_value_t = 0, value_parser = proprio_config::cli::count(0u64..=900))]
-    pub answer_wait_us: u64,
+    /// 0: answer at once with the newest command, which then acts one state later
+    /// (docs/design.md §Processes) and the gateway never waits on a command source. Overrides
+    /// bus.answer_wait_us (0 in the shipped gateway.toml), and has its range, 0 to 900.
+    #[arg(long)]
+    pub answer_wait_us: Option<f64>,
     /// Real-time setup of this process: --cpu N, --lock-memory.
     #[command(flatten)]
     pub rt: proprio_rt::RtArgs,
@@ -91,10 +93,8 @@ struct Ports {
     estop: Arc<AtomicBool>,
     /// Board time of the first state answered under the e-stop, µs.
     estop_at_us: Option<u64>,
-    /// `--answer-wait-us`, ns (0: answer at once).
+    /// `bus.answer_wait_us` (or `--answer-wait-us`), ns (0: answer at once).
     answer_wait_ns: u64,
-    /// States whose command did not come within the wait.
-    answers_waited_out: u64,
 }
 
 /// Runs the gateway until a signal or `--seconds`.
@@ -120,6 +120,9 @@ pub fn run(args: &GatewayArgs) -> anyhow::Result<()> {
     if let Some(wake) = &args.wake {
         cfg.bus.wake = wake.clone();
     }
+    if let Some(us) = args.answer_wait_us {
+        cfg.bus.answer_wait_us = us;
+    }
     proprio_config::check_overrides(
         &cfg,
         &args.config,
@@ -132,6 +135,7 @@ pub fn run(args: &GatewayArgs) -> anyhow::Result<()> {
                 args.command_timeout_ms.is_some(),
             ),
             ("bus.wake", "--wake", args.wake.is_some()),
+            ("bus.answer_wait_us", "--answer-wait-us", args.answer_wait_us.is_some()),
         ],
     )?;
     let map = robot.hardware_map().ok_or_else(|| anyhow!("robot.toml: inconsistent motor_map"))?;
@@ -145,15 +149,19 @@ pub fn run(args: &GatewayArgs) -> anyhow::Result<()> {
         latest: None,
         estop,
         estop_at_us: None,
-        answer_wait_ns: args.answer_wait_us * 1000,
-        answers_waited_out: 0,
+        // Validated: finite, 0 to 900 µs.
+        answer_wait_ns: (cfg.bus.answer_wait_us * 1e3) as u64,
     };
     let until = args.seconds.map(|s| Instant::now() + Duration::from_secs_f64(s));
     let stopping = || stop.load(Ordering::Relaxed) || until.is_some_and(|t| Instant::now() >= t);
 
     let span = info_span!("gateway", port = %cfg.serial.port, prefix = %cfg.bus.prefix);
     let _enter = span.enter();
-    info!(command_timeout_ms = cfg.safety.command_timeout_ms, "gateway starting");
+    info!(
+        command_timeout_ms = cfg.safety.command_timeout_ms,
+        answer_wait_us = cfg.bus.answer_wait_us,
+        "gateway starting"
+    );
     let mut link = Link::new(map, limits);
     let min_backoff = Duration::from_secs_f64(cfg.serial.reopen_min_ms * 1e-3);
     let max_backoff = Duration::from_secs_f64(cfg.serial.reopen_max_ms * 1e-3);
@@ -213,7 +221,6 @@ pub fn run(args: &GatewayArgs) -> anyhow::Result<()> {
         let mut report =
             GatewayReport::new(&health, before_hello, unexpected, link.bytes_discarded());
         report.estop_at_board_s = ports.estop_at_us.map(|us| us as f64 * 1e-6);
-        report.answers_waited_out = ports.answers_waited_out;
         std::fs::write(path, serde_json::to_string_pretty(&report)?)
             .with_context(|| format!("cannot write the report {}", path.display()))?;
     }
@@ -336,9 +343,13 @@ fn serve(
                         }
                         // After the e-stop's check: an e-stop never waits for a command.
                         if ports.answer_wait_ns > 0 {
-                            if let Err(e) = wait_for_answer(&mut *ports, state.seq) {
-                                failure = Some(Err(e.into()));
-                                return;
+                            match wait_for_answer(&mut *ports, state.seq) {
+                                Ok(true) => {}
+                                Ok(false) => link.answer_waited_out(),
+                                Err(e) => {
+                                    failure = Some(Err(e.into()));
+                                    return;
+                                }
                             }
                         }
                         let answer =
@@ -396,19 +407,18 @@ fn serve(
     }
 }
 
-/// With `--answer-wait-us`: waits until the newest command was computed from state `seq` (or a
-/// newer one), for at most the wait; a wait that runs out is counted, and the state is answered
-/// with the newest command there is.
-fn wait_for_answer(ports: &mut Ports, seq: u64) -> Result<(), proprio_bus::BusError> {
+/// With an answer wait (`bus.answer_wait_us`): waits until the newest command was computed
+/// from state `seq` (or a newer one), for at most the wait. False when the wait ran out (the
+/// caller counts it, [`Link::answer_waited_out`], and answers with the newest command there is).
+fn wait_for_answer(ports: &mut Ports, seq: u64) -> Result<bool, proprio_bus::BusError> {
     let deadline = monotonic_ns() + ports.answer_wait_ns;
     loop {
         if ports.latest.is_some_and(|c| c.state_seq >= seq) {
-            return Ok(());
+            return Ok(true);
         }
         let now = monotonic_ns();
         if now >= deadline {
-            ports.answers_waited_out += 1;
-            return Ok(());
+            return Ok(false);
         }
         if let Some(c) = ports.commands.wait(Duration::from_nanos(deadline - now))? {
             ports.latest = Some(c);

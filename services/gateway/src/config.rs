@@ -1,4 +1,6 @@
 //! `config/gateway.toml`: the serial port, the link's timeouts and the command limits.
+//!
+//! Tests: `tests/config.rs` (the shipped file loads; out-of-range keys are named).
 
 use proprio_config::{Check, Validate};
 use serde::{Deserialize, Serialize};
@@ -52,6 +54,12 @@ pub struct BusSettings {
     pub wake: String,
     /// How often link health is published, ms.
     pub health_period_ms: f64,
+    /// How long the gateway may wait, after publishing a state, for the command computed from
+    /// it before it answers the state with the newest command there is, µs (`--answer-wait-us`
+    /// overrides). 0: answer at once, with the command computed from the state before, which
+    /// acts two ticks after its state; waiting lets it act one tick after (the lag per cycle is
+    /// in the link health's `command_lag`). At most 900: the board's tick is 1000 µs.
+    pub answer_wait_us: f64,
 }
 
 impl Validate for GatewayConfig {
@@ -88,5 +96,6 @@ impl Validate for GatewayConfig {
             c.fail("bus.wake", &self.bus.wake, "\"event\" or \"spin\"");
         }
         c.within("bus.health_period_ms", self.bus.health_period_ms, 1.0, 10_000.0);
+        c.within("bus.answer_wait_us", self.bus.answer_wait_us, 0.0, 900.0);
     }
 }

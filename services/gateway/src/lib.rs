@@ -17,5 +17,5 @@ pub mod link;
 pub mod report;
 
 pub use config::GatewayConfig;
-pub use link::{Inbound, Limits, Link, Reply};
+pub use link::{lag_ticks, Inbound, Limits, Link, Reply};
 pub use report::GatewayReport;

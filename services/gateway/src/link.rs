@@ -24,7 +24,7 @@
 //! Times are passed in as `CLOCK_MONOTONIC` nanoseconds; nothing here reads a clock, does I/O
 //! or allocates after [`Link::new`].
 
-use proprio_bus::{Command as BusCommand, LinkHealth, State as BusState};
+use proprio_bus::{Command as BusCommand, CommandLag, LinkHealth, State as BusState};
 use proprio_config::{HardwareMap, RobotConfig};
 use proprio_model::motor::{clamp_pwm, pwm_limit};
 use proprio_rt::Histogram;
@@ -101,6 +101,16 @@ pub enum Inbound {
     Unexpected,
 }
 
+/// The lag, in board ticks, of a command computed from state `command_state_seq` when it
+/// answers state `answered_seq`: the board applies the answer at its next tick,
+/// `answered_seq + 1`, so the lag is `answered_seq + 1 − command_state_seq` — 1 for the command
+/// computed from the state it answers, 2 for one computed from the state before (the newest
+/// command when the gateway answers at once). A command claiming a later state than the one
+/// answered (only across a board's restart of its numbering) gives 0.
+pub fn lag_ticks(answered_seq: u64, command_state_seq: u64) -> u64 {
+    answered_seq.saturating_add(1).saturating_sub(command_state_seq)
+}
+
 /// Why a reply carries zero PWM, if it does.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Reply {
@@ -137,6 +147,10 @@ pub struct Link {
     supply_v: f64,
     round_trip: Histogram,
     in_to_out: Histogram,
+    /// The lag of every state's answer ([`lag_ticks`]).
+    lag: CommandLag,
+    /// States the shell's answer wait ran out for ([`Link::answer_waited_out`]).
+    answers_waited_out: u64,
 }
 
 impl Link {
@@ -162,6 +176,8 @@ impl Link {
             supply_v: 0.0,
             round_trip: Histogram::new(),
             in_to_out: Histogram::new(),
+            lag: CommandLag::default(),
+            answers_waited_out: 0,
         }
     }
 
@@ -259,9 +275,11 @@ impl Link {
     /// command frame, written into `out`, its length and why it carries what it does.
     /// `latest` is the newest bus command, if any; `now_ns` the time the frame goes out.
     ///
-    /// The frame counts as sent from here: it uses up a command sequence number and records
-    /// the frame-in → frame-out latency (`state.received_ns` to `now_ns`). A shell whose write
-    /// then fails has lost its port, and the link restarts with it ([`Link::restart`]).
+    /// The frame counts as sent from here: it uses up a command sequence number, records
+    /// the frame-in → frame-out latency (`state.received_ns` to `now_ns`) and the answer's lag
+    /// in board ticks ([`lag_ticks`] of `state.seq` and the command's `state_seq`; no fresh
+    /// command counts as `none`). A shell whose write then fails has lost its port, and the
+    /// link restarts with it ([`Link::restart`]).
     pub fn answer(
         &mut self,
         state: &BusState,
@@ -271,6 +289,11 @@ impl Link {
     ) -> Result<(usize, Reply), EncodeError> {
         let (n, why) = self.encode_reply(latest, now_ns, out)?;
         self.sent(Some(state.received_ns), now_ns);
+        let lag = match (why, latest) {
+            (Reply::Command | Reply::Disarmed, Some(c)) => Some(lag_ticks(state.seq, c.state_seq)),
+            _ => None,
+        };
+        self.lag.count(lag);
         Ok((n, why))
     }
 
@@ -348,6 +371,12 @@ impl Link {
         }
     }
 
+    /// The shell waited for the command computed from the state it answers next and the wait
+    /// ran out (`--answer-wait-us`): counted in `LinkHealth::answers_waited_out`.
+    pub fn answer_waited_out(&mut self) {
+        self.answers_waited_out += 1;
+    }
+
     /// The link's counters and latencies.
     pub fn health(&self, port_open: bool) -> LinkHealth {
         let d = self.decoder.stats();
@@ -366,6 +395,8 @@ impl Link {
             port_open: u8::from(port_open),
             round_trip_us: self.round_trip.stats(),
             frame_in_to_out_us: self.in_to_out.stats(),
+            answers_waited_out: self.answers_waited_out,
+            command_lag: self.lag,
         }
     }
 

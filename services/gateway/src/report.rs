@@ -3,7 +3,7 @@
 //! supervisor (`proprio sim`, `proprio run`, `proprio loopback`); a key renamed or missing is an
 //! error when it is read, not a zero.
 
-use proprio_bus::{LatencyStats, LinkHealth};
+use proprio_bus::{CommandLag, LatencyStats, LinkHealth};
 use serde::{Deserialize, Serialize};
 
 /// The whole of the gateway's report.
@@ -45,9 +45,13 @@ pub struct GatewayReport {
     /// Board time of the first state answered under an e-stop (SIGUSR1), s; absent without one.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub estop_at_board_s: Option<f64>,
-    /// With `--answer-wait-us`: states whose command did not come within the wait.
+    /// With an answer wait (`bus.answer_wait_us`, `--answer-wait-us`): states whose command
+    /// did not come within the wait.
     #[serde(default)]
     pub answers_waited_out: u64,
+    /// How late the answers acted, in board ticks: 1 for the command computed from the state
+    /// answered, 2 for the newest command at once ([`CommandLag`]).
+    pub command_lag: CommandLag,
 }
 
 impl GatewayReport {
@@ -71,7 +75,8 @@ impl GatewayReport {
             round_trip_us: h.round_trip_us,
             frame_in_to_out_us: h.frame_in_to_out_us,
             estop_at_board_s: None,
-            answers_waited_out: 0,
+            answers_waited_out: h.answers_waited_out,
+            command_lag: h.command_lag,
         }
     }
 }
@@ -88,11 +93,22 @@ mod tests {
             round_trip_us: LatencyStats { p50: 1.0, p99: 2.0, p999: 3.0, max: 4.0, count: 5 },
             ..LinkHealth::default()
         };
+        let mut h = h;
+        h.answers_waited_out = 4;
+        h.command_lag.ticks[1] = 9;
+        h.command_lag.ticks[2] = 1;
         let r = GatewayReport::new(&h, 1, 2, 3);
+        assert_eq!((r.answers_waited_out, r.command_lag), (4, h.command_lag));
         let text = serde_json::to_string_pretty(&r).unwrap();
         assert_eq!(serde_json::from_str::<GatewayReport>(&text).unwrap(), r);
         let renamed = text.replace("\"frames_ok\"", "\"frames_good\"");
         let e = serde_json::from_str::<GatewayReport>(&renamed).unwrap_err().to_string();
         assert!(e.contains("frames_good"), "{e}");
+        // The lag histogram is no optional extra: a report without it is refused.
+        let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
+        assert_eq!(v["command_lag"]["ticks"][1], 9);
+        v.as_object_mut().unwrap().remove("command_lag");
+        let e = serde_json::from_value::<GatewayReport>(v).unwrap_err().to_string();
+        assert!(e.contains("command_lag"), "{e}");
     }
 }

@@ -34,3 +34,18 @@ fn a_bad_command_timeout_is_refused_with_gateway_toml_s_range() {
         &["--command-timeout-ms = ", "(allowed: 1 to 1000)"],
     );
 }
+
+#[test]
+fn a_bad_answer_wait_is_refused_with_gateway_toml_s_range_naming_the_flag() {
+    assert_flag_refused(
+        GATEWAY,
+        &Path::new(env!("CARGO_MANIFEST_DIR")).join("../.."),
+        "--answer-wait-us",
+        &["nan", "inf", "-1", "1000", "900.5"],
+        1,
+        &[
+            "--answer-wait-us = ",
+            "(allowed: 0 to 900); it overrides bus.answer_wait_us of config/gateway.toml",
+        ],
+    );
+}

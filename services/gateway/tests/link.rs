@@ -329,3 +329,61 @@ fn the_disarm_frame_is_sent_not_a_timeout() {
     assert_eq!((h.commands_sent, h.commands_zeroed_by_timeout), (1, 0));
     assert_eq!(h.frame_in_to_out_us.count, 0, "answered no state");
 }
+
+#[test]
+fn the_lag_is_one_tick_for_the_command_of_the_state_answered_and_two_for_the_one_before() {
+    assert_eq!(proprio_gateway::lag_ticks(10, 10), 1);
+    assert_eq!(proprio_gateway::lag_ticks(10, 9), 2);
+    assert_eq!(proprio_gateway::lag_ticks(10, 3), 8);
+    // A command from a state after the one answered (a board that restarted its numbering).
+    assert_eq!(proprio_gateway::lag_ticks(10, 11), 0);
+    assert_eq!(proprio_gateway::lag_ticks(10, 500), 0);
+    // A source that leaves state_seq 0.
+    assert_eq!(proprio_gateway::lag_ticks(10, 0), 11);
+    assert_eq!(proprio_gateway::lag_ticks(u64::MAX, 0), u64::MAX);
+}
+
+#[test]
+fn every_answer_counts_in_the_lag_histogram_once() {
+    let mut l = handshaken();
+    let mut out = [0u8; MAX_FRAME];
+    let mut answer = |l: &mut Link, seq: u64, c: Option<BusCommand>| {
+        let now = seq * MS;
+        let s = BusState { seq, received_ns: now, ..BusState::default() };
+        l.answer(&s, c.as_ref(), now, &mut out).unwrap().1
+    };
+    let from = |state_seq: u64, computed_ns: u64| BusCommand {
+        state_seq,
+        ..command([0.1; 8], computed_ns)
+    };
+    // No command yet: no lag, counted as none (and zeroed).
+    assert_eq!(answer(&mut l, 1, None), Reply::Stale);
+    // The newest command, of the state before: 2 ticks; the state's own: 1 tick.
+    for seq in 2..=11 {
+        assert_eq!(answer(&mut l, seq, Some(from(seq - 1, seq * MS))), Reply::Command);
+    }
+    for seq in 12..=14 {
+        assert_eq!(answer(&mut l, seq, Some(from(seq, seq * MS))), Reply::Command);
+    }
+    // A disarming fresh command has its lag too.
+    let off = BusCommand { arm: 0, ..from(13, 15 * MS) };
+    assert_eq!(answer(&mut l, 15, Some(off)), Reply::Disarmed);
+    // 20 ticks late but fresh by the host's clock: beyond the histogram.
+    assert_eq!(answer(&mut l, 40, Some(from(20, 40 * MS))), Reply::Command);
+    // Stale: none, whatever the state it came from.
+    assert_eq!(answer(&mut l, 60, Some(from(59, 40 * MS))), Reply::Stale);
+    let h = l.health(true);
+    let lag = h.command_lag;
+    assert_eq!(lag.ticks, [0, 3, 10, 1, 0, 0, 0, 0]);
+    assert_eq!((lag.beyond, lag.none), (1, 2));
+    assert_eq!(lag.none, h.commands_zeroed_by_timeout);
+    assert_eq!(lag.answered(), h.commands_sent);
+    // The disarm at exit answers no state: not counted.
+    l.disarm_frame(70 * MS, &mut out).unwrap();
+    let h = l.health(true);
+    assert_eq!((h.commands_sent, h.command_lag.answered()), (18, 17));
+    // The shell's waits that ran out.
+    assert_eq!(h.answers_waited_out, 0);
+    l.answer_waited_out();
+    assert_eq!(l.health(true).answers_waited_out, 1);
+}

@@ -39,8 +39,8 @@ pub use error::{BusError, IceoryxError};
 pub use names::{service_name, validate_prefix, ServiceNames, Topic, MAX_PREFIX_LEN};
 pub use observer::{BehaviorStatus, Detection, DetectionKind, GaitId, Mode, Residuals};
 pub use payload::{
-    leg_pair, motor_index, set_leg_pair, Command, LatencyStats, LegMotors, LinkHealth, State,
-    LEG_FL, LEG_FR, LEG_RL, LEG_RR, NUM_LEGS, NUM_MOTORS,
+    leg_pair, motor_index, set_leg_pair, Command, CommandLag, LatencyStats, LegMotors, LinkHealth,
+    State, LAG_TICKS, LEG_FL, LEG_FR, LEG_RL, LEG_RR, NUM_LEGS, NUM_MOTORS,
 };
 pub use pubsub::{Payload, Publisher, Subscriber};
 pub use queue::Queue;

@@ -184,6 +184,72 @@ pub struct LatencyStats {
     pub count: u64,
 }
 
+/// Lags of 0 to `LAG_TICKS - 1` board ticks are counted one by one in [`CommandLag::ticks`];
+/// longer ones together in [`CommandLag::beyond`].
+pub const LAG_TICKS: usize = 8;
+
+/// How late the gateway's answers act, in board ticks: a histogram over the states it answered
+/// (issue 14). One type for the link health, the gateway's report, the recording and
+/// `summary.json`; its JSON form is `{ticks, beyond, none}` (unknown keys refused).
+///
+/// The board samples state `k` at its tick `k` and applies the command frame that answers it at
+/// its next tick, `k + 1`. A state answered with a fresh command computed from state `j`
+/// (`Command::state_seq`) therefore has the lag `k + 1 − j` ticks: **1** when the command was
+/// computed from the very state it answers (same cycle — what `--answer-wait-us` waits for),
+/// **2** when it is the newest command, computed from the state before (the default, answering
+/// at once). A disarming fresh command counts like any other; a state answered with zero PWM
+/// because no command was fresh counts in `none`. So the counts add up to the states the
+/// gateway answered (`ticks` + `beyond` + `none`; the disarm at exit and an e-stop's replies
+/// answer no command and are not counted).
+#[repr(C)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Default, ZeroCopySend, serde::Serialize, serde::Deserialize,
+)]
+#[serde(deny_unknown_fields)]
+#[type_name("proprio::CommandLag")]
+pub struct CommandLag {
+    /// `ticks[n]`: states answered with a fresh command acting `n` ticks after the state it was
+    /// computed from. `ticks[0]` counts commands claiming a state after the one answered, which
+    /// one board's numbering cannot give (only a board that restarted its sequence numbers).
+    pub ticks: [u64; LAG_TICKS],
+    /// States answered with a fresh command `LAG_TICKS` or more ticks late (also a source that
+    /// leaves `state_seq` 0).
+    pub beyond: u64,
+    /// States answered with zero PWM because no command was fresh (no command at all, or a
+    /// stale one): the same count as `LinkHealth::commands_zeroed_by_timeout`.
+    pub none: u64,
+}
+
+impl CommandLag {
+    /// Counts one state answered: `lag` ticks late (see the type), or `None` without a fresh
+    /// command. A lag of 0 or less is passed as 0.
+    pub fn count(&mut self, lag: Option<u64>) {
+        match lag {
+            None => self.none += 1,
+            Some(n) => match usize::try_from(n).ok().and_then(|i| self.ticks.get_mut(i)) {
+                Some(bucket) => *bucket += 1,
+                None => self.beyond += 1,
+            },
+        }
+    }
+
+    /// States answered with a fresh command.
+    pub fn with_command(&self) -> u64 {
+        self.ticks.iter().sum::<u64>() + self.beyond
+    }
+
+    /// All the states counted.
+    pub fn answered(&self) -> u64 {
+        self.with_command() + self.none
+    }
+
+    /// The share of the states answered with a fresh command whose command was computed from
+    /// the state answered (lag 1); NaN without any.
+    pub fn same_cycle_fraction(&self) -> f64 {
+        self.ticks[1] as f64 / self.with_command() as f64
+    }
+}
+
 /// Serial link statistics, published by the gateway periodically (e.g. every 100 ms).
 ///
 /// Counters are cumulative since the gateway started.
@@ -219,6 +285,11 @@ pub struct LinkHealth {
     pub round_trip_us: LatencyStats,
     /// State frame received → next command frame written, µs.
     pub frame_in_to_out_us: LatencyStats,
+    /// With an answer wait (`bus.answer_wait_us`, `--answer-wait-us`): states whose command,
+    /// computed from them, did not come within the wait and were answered with the newest one.
+    pub answers_waited_out: u64,
+    /// How late the answers act, in board ticks ([`CommandLag`]).
+    pub command_lag: CommandLag,
 }
 
 #[cfg(test)]
@@ -239,6 +310,23 @@ mod tests {
         set_leg_pair(&mut pwm, 1, [0.5, -0.5]);
         assert_eq!(pwm, [0.0, 0.0, 0.5, -0.5, 0.0, 0.0, 0.0, 0.0]);
         assert_eq!(leg_pair(&pwm, 1), [0.5, -0.5]);
+    }
+
+    #[test]
+    fn command_lag_counts_each_lag_its_bucket_and_reads_back_from_its_json() {
+        let mut lag = CommandLag::default();
+        for n in [Some(1), Some(1), Some(2), Some(0), Some(7), Some(8), Some(u64::MAX), None] {
+            lag.count(n);
+        }
+        assert_eq!(lag.ticks, [1, 2, 1, 0, 0, 0, 0, 1]);
+        assert_eq!((lag.beyond, lag.none, lag.with_command(), lag.answered()), (2, 1, 7, 8));
+        assert_eq!(lag.same_cycle_fraction(), 2.0 / 7.0);
+        assert!(CommandLag::default().same_cycle_fraction().is_nan());
+        let text = serde_json::to_string(&lag).unwrap();
+        assert_eq!(text, r#"{"ticks":[1,2,1,0,0,0,0,1],"beyond":2,"none":1}"#);
+        assert_eq!(serde_json::from_str::<CommandLag>(&text).unwrap(), lag);
+        let renamed = text.replace("\"none\"", "\"stale\"");
+        assert!(serde_json::from_str::<CommandLag>(&renamed).is_err());
     }
 
     #[test]

@@ -10,8 +10,8 @@ mod common;
 use common::unique_prefix;
 use proprio_bus::iceoryx2::prelude::ZeroCopySend;
 use proprio_bus::{
-    motor_index, Bus, BusError, Command, IceoryxError, LatencyStats, LinkHealth, State, Topic,
-    Wake, LEG_RR,
+    motor_index, Bus, BusError, Command, CommandLag, IceoryxError, LatencyStats, LinkHealth, State,
+    Topic, Wake, LEG_RR,
 };
 
 fn sample_state(seq: u64) -> State {
@@ -105,6 +105,8 @@ fn link_health_round_trip() {
             max: 400.0,
             count: 10_000,
         },
+        answers_waited_out: 7,
+        command_lag: CommandLag { ticks: [0, 9_960, 20, 5, 0, 0, 0, 1], beyond: 2, none: 12 },
     };
     publisher.send(sent).unwrap();
     assert_eq!(sub.latest().unwrap(), Some(sent));
@@ -167,11 +169,18 @@ fn payload_type_names_are_explicit() {
             <Command as ZeroCopySend>::type_name(),
             <LinkHealth as ZeroCopySend>::type_name(),
             <LatencyStats as ZeroCopySend>::type_name(),
+            <CommandLag as ZeroCopySend>::type_name(),
         ]
     };
     assert_eq!(
         names,
-        ["proprio::State", "proprio::Command", "proprio::LinkHealth", "proprio::LatencyStats"]
+        [
+            "proprio::State",
+            "proprio::Command",
+            "proprio::LinkHealth",
+            "proprio::LatencyStats",
+            "proprio::CommandLag"
+        ]
     );
 }
 

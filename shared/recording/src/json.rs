@@ -3,16 +3,16 @@
 //!
 //! The bus payloads are plain `#[repr(C)]` structs without serde; their JSON mapping lives here,
 //! as serde "remote" definitions that mirror each struct field by field (the compiler checks the
-//! mirror: a field added to a payload and not here fails to build). The exception is
-//! [`LatencyStats`], which the services' reports and `summary.json` share and which carries its
-//! own serde, with the same rules. Field names are the
+//! mirror: a field added to a payload and not here fails to build). The exceptions are
+//! [`LatencyStats`] and [`CommandLag`], which the services' reports and `summary.json` share
+//! and which carry their own serde, with the same rules. Field names are the
 //! structs' own. Non-finite numbers, which JSON cannot carry, are written as `null` and read
 //! back as NaN (so ±∞ come back as NaN too). Truth events are the simulator's own serde form,
 //! wrapped with a flat summary (`kind`, `leg`, `feature`) for viewers and readers.
 
 use proprio_bus::{
-    BehaviorStatus, Command, Detection, LatencyStats, LinkHealth, Residuals, State,
-    TerrainEstimate, NUM_LEGS, NUM_MOTORS, TERRAIN_STEPS,
+    BehaviorStatus, Command, CommandLag, Detection, LatencyStats, LinkHealth, Residuals, State,
+    TerrainEstimate, LAG_TICKS, NUM_LEGS, NUM_MOTORS, TERRAIN_STEPS,
 };
 use proprio_sim::{Event, TruthEvent};
 use serde::{Deserialize, Serialize};
@@ -184,6 +184,9 @@ pub(crate) struct LinkDef {
     /// `LatencyStats` carries its own serde (null for non-finite, unknown keys refused).
     round_trip_us: LatencyStats,
     frame_in_to_out_us: LatencyStats,
+    answers_waited_out: u64,
+    /// `CommandLag` carries its own serde too.
+    command_lag: CommandLag,
 }
 
 #[derive(Serialize, Deserialize)]
@@ -421,6 +424,23 @@ const LINK: &[(&str, F, &str)] = &[
     ("port_open", F::Uint, ""),
     ("round_trip_us", F::Obj(LATENCY), "command sent → board applied"),
     ("frame_in_to_out_us", F::Obj(LATENCY), "state in → command out"),
+    (
+        "answers_waited_out",
+        F::Uint,
+        "states answered with the newest command after the answer wait ran out",
+    ),
+    ("command_lag", F::Obj(LAG), "board ticks from a state to the answer's command acting"),
+];
+
+const LAG: &[(&str, F, &str)] = &[
+    (
+        "ticks",
+        F::Uints(LAG_TICKS),
+        "states answered per lag n = answered seq + 1 − command's state_seq: 1 same cycle, 2 the \
+         command of the state before",
+    ),
+    ("beyond", F::Uint, "lags of 8 ticks or more"),
+    ("none", F::Uint, "states answered with zero PWM, no fresh command"),
 ];
 
 const TERRAIN: &[(&str, F, &str)] = &[

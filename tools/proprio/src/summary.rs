@@ -13,7 +13,7 @@
 //! in the board's first tick, so they agree to a millisecond; multi-process the board ran a
 //! little while the services started).
 
-use proprio_bus::{Detection, DetectionKind, LatencyStats, LinkHealth, Mode};
+use proprio_bus::{CommandLag, Detection, DetectionKind, LatencyStats, LinkHealth, Mode};
 use proprio_fakeboard::BoardCounters;
 use proprio_gateway::GatewayReport;
 use proprio_observer::report::DetectionEntry;
@@ -398,6 +398,16 @@ pub struct GatewayCounters {
     /// held the drivers off, s; absent without one.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub estop_at_board_s: Option<f64>,
+    /// With an answer wait (`bus.answer_wait_us` of gateway.toml): states answered with the
+    /// newest command because the one computed from them did not come within the wait.
+    /// (Read as 0 from the summary of a run older than the field, as is `command_lag`.)
+    #[serde(default)]
+    pub answers_waited_out: u64,
+    /// How late the answers acted, in board ticks (`{ticks, beyond, none}`): `ticks[1]` the
+    /// states answered with the command computed from them, `ticks[2]` with the one of the
+    /// state before (`CommandLag`, `shared/bus/src/payload.rs`).
+    #[serde(default)]
+    pub command_lag: CommandLag,
 }
 
 impl From<&LinkHealth> for GatewayCounters {
@@ -413,6 +423,8 @@ impl From<&LinkHealth> for GatewayCounters {
             commands_zeroed_by_timeout: h.commands_zeroed_by_timeout,
             round_trip_us: h.round_trip_us,
             estop_at_board_s: None,
+            answers_waited_out: h.answers_waited_out,
+            command_lag: h.command_lag,
         }
     }
 }
@@ -431,6 +443,8 @@ impl From<&GatewayReport> for GatewayCounters {
             commands_zeroed_by_timeout: r.commands_zeroed_by_timeout,
             round_trip_us: r.round_trip_us,
             estop_at_board_s: r.estop_at_board_s,
+            answers_waited_out: r.answers_waited_out,
+            command_lag: r.command_lag,
         }
     }
 }
@@ -542,6 +556,22 @@ pub fn human(s: &Summary) -> String {
         "  link: {} frames ok, {} CRC errors, {} malformed, {} commands zeroed by timeout",
         g.frames_ok, g.crc_errors, g.malformed, g.commands_zeroed_by_timeout
     );
+    let lag = &g.command_lag;
+    if lag.with_command() > 0 {
+        let _ = write!(out, "\n  command lag, ticks (1 = same cycle):");
+        for (n, count) in lag.ticks.iter().enumerate().filter(|(_, c)| **c > 0) {
+            let _ = write!(out, " {n}: {count}");
+        }
+        if lag.beyond > 0 {
+            let _ = write!(out, " >{}: {}", proprio_bus::LAG_TICKS - 1, lag.beyond);
+        }
+        let _ = write!(
+            out,
+            " ({:.2} % same cycle); {} answers waited out",
+            100.0 * lag.same_cycle_fraction(),
+            g.answers_waited_out
+        );
+    }
     if let Some(t) = g.estop_at_board_s {
         let _ =
             write!(out, "\n  E-STOP: the gateway held the drivers off from {t:.3} s (board time)");

@@ -110,6 +110,12 @@ pub fn link(i: u64) -> LinkHealth {
         port_open: 1,
         round_trip_us: lat(1),
         frame_in_to_out_us: lat(5),
+        answers_waited_out: i % 3,
+        command_lag: proprio_bus::CommandLag {
+            ticks: [0, i * 90, i * 9, 1, 0, 0, 0, 2],
+            beyond: 3,
+            none: 8,
+        },
     }
 }
 
