@@ -620,6 +620,23 @@ mod tests {
     }
 
     #[test]
+    fn gateway_counters_carry_the_command_lag_and_older_summaries_still_read() {
+        let mut h = LinkHealth { answers_waited_out: 2, ..LinkHealth::default() };
+        h.command_lag.ticks[1] = 5;
+        h.command_lag.none = 1;
+        let g = GatewayCounters::from(&h);
+        assert_eq!((g.command_lag, g.answers_waited_out), (h.command_lag, 2));
+        assert_eq!(GatewayCounters::from(&GatewayReport::new(&h, 0, 0, 0)), g);
+        let mut v = serde_json::to_value(g).unwrap();
+        assert_eq!(v["command_lag"]["ticks"][1], 5);
+        let o = v.as_object_mut().unwrap();
+        o.remove("command_lag");
+        o.remove("answers_waited_out");
+        let old: GatewayCounters = serde_json::from_value(v).unwrap();
+        assert_eq!((old.command_lag, old.answers_waited_out), (CommandLag::default(), 0));
+    }
+
+    #[test]
     fn world_serialisation_matches_what_the_summary_reads() {
         // A truth-log line, as the board writes it, read back typed.
         let line = r#"{"time_s":1.25,"event":{"ToeFirstContact":{"leg":2,"kind":{"Obstacle":0}}}}"#;
