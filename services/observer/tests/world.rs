@@ -4,18 +4,18 @@
 //! real time. The free-swing scenario holds the body in the air, so the trot is a free swing.
 //!
 //! # The delay the observer sees
-//! robot.toml's `actuation.delay_ms` is the whole delay from the state sample a command is
-//! computed from to the PWM acting (the observer's convention, docs/model.md §Actuation delay).
-//! Through the board the command takes [`LINK_TICKS`] ticks before the board applies it — the
-//! gateway answers each state frame with the newest command, which is the one computed from the
-//! previous state, and the board applies it at its next tick — and then the world's own delay
-//! (`[truth] delay_ms`). So a truth that matches the observer has
-//! `delay_ms = robot.toml's − 2 ms`; the shipped scenarios' 3 ms are 2 ms more than the observer
-//! assumes. [`the_link_adds_two_ticks_to_the_actuation_delay`] measures it.
+//! Through the board a command takes [`LINK_TICKS`] ticks from the state it was computed from
+//! before the board applies it — the gateway answers each state frame with the newest command,
+//! which is the one computed from the previous state, and the board applies it at its next tick
+//! — and then the world's own delay (`[truth] delay_ms`). The observer delays a command by
+//! observer.toml's `online.link_lag_ticks` (2) plus robot.toml's `actuation.delay_ms`
+//! (docs/model.md §Actuation delay), so a truth whose delay is robot.toml's matches it.
+//! [`the_observer_adds_the_link_s_two_ticks_to_the_actuation_delay`] measures it.
 //!
 //! The momentum test drives the world directly (no board, no link: the command acts in the
-//! tick after its state, so there the world's delay *is* the whole delay), because it pushes a
-//! toe with [`World::set_external_toe_force`] and the harness does not hand out its world.
+//! tick after its state, so there the world's delay *is* the whole delay, and the observer is
+//! given a link lag of 0), because it pushes a toe with [`World::set_external_toe_force`] and
+//! the harness does not hand out its world.
 
 // Test code: a failed unwrap is a failed test (clippy.toml covers only `#[test]` and
 // `#[cfg(test)]` code, not an integration test's helpers).
@@ -69,9 +69,10 @@ fn ideal(truth: TruthSpec, delay_ms: f64) -> Scenario {
     s
 }
 
-/// The truth delay through the board that matches robot.toml's, ms.
+/// The truth delay through the board that matches the observer's (robot.toml's delay and
+/// observer.toml's link lag), ms.
 fn matched_delay_ms() -> f64 {
-    robot().actuation.delay_ms - LINK_TICKS
+    robot().actuation.delay_ms + observer_config().online.link_lag_ticks - LINK_TICKS
 }
 
 fn harness(scenario: &Scenario, trot: ScheduledTrot) -> Harness<ScheduledTrot> {
@@ -161,9 +162,10 @@ fn matched_truth_gives_small_residuals_scaled_truth_larger_ones() {
 }
 
 #[test]
-fn the_link_adds_two_ticks_to_the_actuation_delay() {
+fn the_observer_adds_the_link_s_two_ticks_to_the_actuation_delay() {
     let robot_delay = robot().actuation.delay_ms;
-    let sums: Vec<(f64, Stats)> = [0.0, 1.0, 2.0, 3.0]
+    assert_eq!(observer_config().online.link_lag_ticks, LINK_TICKS, "observer.toml");
+    let sums: Vec<(f64, Stats)> = [1.0, 2.0, 3.0, 4.0]
         .into_iter()
         .map(|d| (d, free_trot(&ideal(TruthSpec::NOMINAL, d))))
         .collect();
@@ -175,15 +177,15 @@ fn the_link_adds_two_ticks_to_the_actuation_delay() {
         );
     }
     let best = sums.iter().min_by(|a, b| a.1.offline_pos_sum.total_cmp(&b.1.offline_pos_sum));
-    assert_eq!(best.unwrap().0, robot_delay - LINK_TICKS);
-    // A truth delay equal to robot.toml's is 2 ms late: residuals far above the matched ones
-    // (measured 0.018 rad, 1.8 rad/s offline), though still below the stair threshold.
-    let at_robot = sums.iter().find(|(d, _)| *d == robot_delay).unwrap().1;
-    assert!(at_robot.offline_pos_max > 0.005 && at_robot.offline_pos_max < 0.05, "{at_robot:?}");
+    assert_eq!(best.unwrap().0, robot_delay);
+    // A truth delay 2 ms short of robot.toml's — what an observer leaving the link out would
+    // have matched — gives residuals far above the matched ones, though still below the stair
+    // threshold.
+    let early = sums.iter().find(|(d, _)| *d == robot_delay - LINK_TICKS).unwrap().1;
+    assert!(early.offline_pos_max > 0.005 && early.offline_pos_max < 0.05, "{early:?}");
 
-    // Handing the online observer the command the board takes in (2 states late) instead
-    // matches a truth delay equal to robot.toml's. (The offline reference is simulated with
-    // robot.toml's delay alone, so it stays 2 ms early.)
+    // Handing the observer the command the board takes in (2 states late) on top of its own
+    // link lag is 2 ms too late for the online prediction.
     let lagged = |lag: usize| {
         let trot = scheduled(&observer_config()).with_command_lag(lag);
         let mut h = harness(&ideal(TruthSpec::NOMINAL, robot_delay), trot);
@@ -200,7 +202,7 @@ fn the_link_adds_two_ticks_to_the_actuation_delay() {
         "truth delay {robot_delay} ms: online r_θ max {lag0:.2e} rad, {lag2:.2e} with the \
          command lagged 2"
     );
-    assert!(lag2 < 1e-4 && lag0 > 10.0 * lag2, "{lag0} vs {lag2}");
+    assert!(lag0 < 1e-4 && lag2 > 10.0 * lag0, "{lag0} vs {lag2}");
 }
 
 /// Drives `world` directly with `ctl`: the state of each tick (ideal sensors: the truth, as
@@ -267,6 +269,8 @@ fn push_and_estimate_gain(
     let mut world = World::new(&scenario, &robot).unwrap();
     let mut cfg = observer_config();
     cfg.momentum.gain_per_s = gain;
+    // No board here: the command acts in the tick after its state.
+    cfg.online.link_lag_ticks = 0.0;
     let mut ctl = scheduled(&cfg);
     let (mut worst, mut idle) = (0.0f64, 0.0f64);
     let ms = ((start + LENGTH + 0.05) * 1e3) as u64;

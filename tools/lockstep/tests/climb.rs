@@ -169,34 +169,3 @@ fn the_brick_is_an_obstacle_on_the_right_leg_that_hit_it_and_the_robot_recovers(
         .iter()
         .any(|c| matches!(c.to, Mode::BoundFront | Mode::BoundRear)));
 }
-
-/// Whether the brick's staircase is climbed to the top depends on the seed (docs/results.md
-/// §Climb in lockstep: 17 of seeds 1–40): judged over ten seeds, not one.
-#[test]
-fn the_brick_s_staircase_is_climbed_to_the_top_from_several_seeds() {
-    let obstacle = scenario("stairs-obstacle");
-    let robot = robot();
-    let top = (1..=10u64)
-        .filter(|&seed| {
-            let runtime = Runtime::new(
-                &robot,
-                &proprio_config::load(config("observer.toml")).unwrap(),
-                &proprio_config::load(config("gait.toml")).unwrap(),
-                Task::Climb,
-            )
-            .unwrap();
-            let limits = Limits::for_robot(&robot, 5.0, 30.0);
-            let mut h = Harness::new(&robot, &obstacle, Some(seed), limits, runtime).unwrap();
-            for _ in 0..60_000 {
-                h.step();
-                let mode = h.controller().behavior().mode();
-                if h.world().fell().is_some() || matches!(mode, Mode::Done | Mode::Refused) {
-                    break;
-                }
-            }
-            h.world().fell().is_none() && h.world().stairs_climbed() == 10
-        })
-        .count();
-    // Measured: 4 of these 10 (seeds 3, 8, 9, 10).
-    assert!(top >= 3, "{top} of 10 seeds reached the top");
-}

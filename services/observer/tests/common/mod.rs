@@ -27,12 +27,16 @@ pub fn robot() -> RobotConfig {
         .unwrap()
 }
 
+/// observer.toml, with no link lag: these tests' truth applies a command after robot.toml's
+/// delay alone, with no board in between.
 pub fn observer_config() -> ObserverConfig {
-    proprio_config::parse(
+    let mut c: ObserverConfig = proprio_config::parse(
         Path::new("observer.toml"),
         include_str!("../../../../config/observer.toml"),
     )
-    .unwrap()
+    .unwrap();
+    c.online.link_lag_ticks = 0.0;
+    c
 }
 
 pub fn gait_config() -> GaitConfig {
