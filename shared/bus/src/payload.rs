@@ -248,6 +248,13 @@ impl CommandLag {
     pub fn same_cycle_fraction(&self) -> f64 {
         self.ticks[1] as f64 / self.with_command() as f64
     }
+
+    /// The lag most answers with a fresh command had, and their share of those answers; `None`
+    /// without any, or when the most were `beyond`. Ties go to the shorter lag.
+    pub fn most_common(&self) -> Option<(usize, f64)> {
+        let (lag, &n) = self.ticks.iter().enumerate().rev().max_by_key(|&(_, n)| *n)?;
+        (n > 0 && n >= self.beyond).then(|| (lag, n as f64 / self.with_command() as f64))
+    }
 }
 
 /// Serial link statistics, published by the gateway periodically (e.g. every 100 ms).
@@ -310,6 +317,21 @@ mod tests {
         set_leg_pair(&mut pwm, 1, [0.5, -0.5]);
         assert_eq!(pwm, [0.0, 0.0, 0.5, -0.5, 0.0, 0.0, 0.0, 0.0]);
         assert_eq!(leg_pair(&pwm, 1), [0.5, -0.5]);
+    }
+
+    #[test]
+    fn the_most_common_lag_is_the_fullest_bucket() {
+        let mut lag = CommandLag::default();
+        assert_eq!(lag.most_common(), None);
+        for n in [Some(2), Some(2), Some(2), Some(1), None, None, None, None] {
+            lag.count(n);
+        }
+        assert_eq!(lag.most_common(), Some((2, 0.75)));
+        lag.count(Some(1));
+        lag.count(Some(1));
+        assert_eq!(lag.most_common(), Some((1, 0.5)), "a tie goes to the shorter lag");
+        let beyond = CommandLag { beyond: 9, ..lag };
+        assert_eq!(beyond.most_common(), None);
     }
 
     #[test]

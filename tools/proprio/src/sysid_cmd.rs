@@ -27,6 +27,7 @@
 
 use anyhow::{bail, Context};
 use indicatif::{ProgressBar, ProgressStyle};
+use proprio_bus::LinkHealth;
 use proprio_config::{cli, RobotConfig};
 use proprio_recording::Recording;
 use proprio_sim::Event;
@@ -52,8 +53,9 @@ pub struct SysidArgs {
     /// Seed of the random starts [default: sysid.toml's `fit.seed`].
     #[arg(long)]
     pub seed: Option<u64>,
-    /// Ticks from a command's state to the board's delay line, 0 to 8 [default: sysid.toml's
-    /// `fit.link_lag_ticks`, 2 in the runtime].
+    /// Ticks from a command's state to the board's delay line, 0 to 8 [default: the lag most
+    /// of the recording's answers had, as its gateway measured it (`/link` `command_lag`), else
+    /// sysid.toml's `fit.link_lag_ticks`].
     #[arg(long, value_parser = cli::count(proprio_sysid::config::LINK_LAG_TICKS))]
     pub link_lag_ticks: Option<usize>,
     /// Fit a recording whose recorder dropped messages, using only its gap-free segments.
@@ -149,6 +151,21 @@ pub fn run(a: &SysidArgs) -> anyhow::Result<()> {
         }
         warn(&format!("not a free-swing run ({contact}); fitting it anyway (--force)"));
     }
+    let mut lag_from = if a.link_lag_ticks.is_some() { "--link-lag-ticks" } else { "sysid.toml" };
+    if a.link_lag_ticks.is_none() {
+        if let Some((lag, share)) = measured_lag(&rec.link) {
+            lag_from = "recording";
+            if lag != config.fit.link_lag_ticks && !a.json {
+                eprintln!(
+                    "proprio sysid: the recording's gateway measured a link lag of {lag} ticks \
+                     ({:.1} % of its answers); fitting with it, not sysid.toml's {}",
+                    share * 100.0,
+                    config.fit.link_lag_ticks
+                );
+            }
+            config.fit.link_lag_ticks = lag;
+        }
+    }
     let states: Vec<_> = rec.states.iter().map(|(_, s)| *s).collect();
     let commands: Vec<_> = rec.commands.iter().map(|(_, c)| *c).collect();
     if states.is_empty() || commands.is_empty() {
@@ -220,6 +237,8 @@ pub fn run(a: &SysidArgs) -> anyhow::Result<()> {
         v["fragment"] = serde_json::Value::String(out.display().to_string());
         v["recording"] = serde_json::Value::String(a.recording.display().to_string());
         v["recorder_dropped"] = serde_json::json!(dropped.total());
+        v["link_lag_ticks"] = serde_json::json!(config.fit.link_lag_ticks);
+        v["link_lag_from"] = serde_json::json!(lag_from);
         println!("{}", serde_json::to_string_pretty(&v)?);
     } else {
         print_table(&report);
@@ -229,6 +248,14 @@ pub fn run(a: &SysidArgs) -> anyhow::Result<()> {
 }
 
 /// A warning on stderr, best effort (also with `--json`, whose document is on stdout).
+/// The link lag the recording's gateway measured: the most common lag of its last link health
+/// (`command_lag` is cumulative), if it counted any answer and the lag is one sysid fits with.
+fn measured_lag(link: &[(u64, LinkHealth)]) -> Option<(usize, f64)> {
+    let (_, health) = link.last()?;
+    let (lag, share) = health.command_lag.most_common()?;
+    proprio_sysid::config::LINK_LAG_TICKS.contains(&lag).then_some((lag, share))
+}
+
 fn warn(message: &str) {
     use std::io::Write;
     let _ = writeln!(std::io::stderr().lock(), "proprio sysid: warning: {message}");
@@ -294,6 +321,18 @@ fn fmt(v: f64) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_lag_is_the_one_most_answers_of_the_last_link_health_had() {
+        assert_eq!(measured_lag(&[]), None, "no link health: sysid.toml's lag");
+        let mut early = LinkHealth::default();
+        early.command_lag.ticks[1] = 10;
+        let mut last = early;
+        last.command_lag.ticks[2] = 30;
+        assert_eq!(measured_lag(&[(1, early), (2, last)]), Some((2, 0.75)));
+        let none = LinkHealth::default();
+        assert_eq!(measured_lag(&[(1, early), (2, none)]), None, "no answer counted");
+    }
 
     #[test]
     fn an_estimate_with_a_negative_inertia_is_not_physical() {
