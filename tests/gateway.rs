@@ -12,6 +12,7 @@ use common::{config, proprio, realtime_slot, unique_prefix, Proc, TempDir};
 use proprio_bus::{Bus, Command as BusCommand, State as BusState, Topic, Wake};
 use proprio_wire::{encode, Decoder, Frame, Hello, Role, State, Status, MAX_FRAME};
 use serialport::{SerialPort, TTYPort};
+use std::ffi::OsStr;
 use std::io::{Read, Write};
 use std::process::Stdio;
 use std::time::{Duration, Instant};
@@ -66,12 +67,18 @@ impl Board {
 
 /// The gateway on the board's pty; its stderr piped when the test reads it, else discarded.
 fn gateway(board: &Board, prefix: &str, read_stderr: bool) -> Proc {
+    gateway_with(board, prefix, read_stderr, &[])
+}
+
+/// [`gateway`] with more arguments.
+fn gateway_with(board: &Board, prefix: &str, read_stderr: bool, more: &[&OsStr]) -> Proc {
     let mut cmd = proprio();
     cmd.args(["gateway", "--port", &board.path, "--prefix", prefix])
         .arg("--config")
         .arg(config("gateway.toml"))
         .arg("--robot")
         .arg(config("robot.toml"))
+        .args(more)
         .stderr(if read_stderr { Stdio::piped() } else { Stdio::null() });
     Proc::spawn("gateway", cmd)
 }
@@ -183,16 +190,9 @@ fn the_lag_histogram_counts_every_state_answered_once() {
     let dir = TempDir::new("gateway-lag");
     let report = dir.path("gateway.json");
     let mut board = Board::new();
-    let mut cmd = proprio();
-    cmd.args(["gateway", "--port", &board.path, "--prefix", &prefix, "--answer-wait-us", "500"])
-        .arg("--config")
-        .arg(config("gateway.toml"))
-        .arg("--robot")
-        .arg(config("robot.toml"))
-        .arg("--report")
-        .arg(&report)
-        .stderr(Stdio::null());
-    let mut gw = Proc::spawn("gateway", cmd);
+    let more =
+        ["--answer-wait-us".as_ref(), "500".as_ref(), "--report".as_ref(), report.as_os_str()];
+    let mut gw = gateway_with(&board, &prefix, false, &more);
     board.handshake(Hello::new(Role::Board, 1));
     let mut holder_cmd = proprio();
     holder_cmd.args(["hold", "--prefix", &prefix]).arg("--robot").arg(config("robot.toml"));

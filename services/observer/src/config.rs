@@ -75,11 +75,11 @@ pub struct Online {
     pub model: ModelChoice,
     pub integrator: IntegratorChoice,
     pub pwm: PwmSource,
-    /// Board ticks from the state a command was computed from to the board applying it (whole,
-    /// 0..=8): added to robot.toml's actuation delay in the delay lines and the offline
+    /// Board ticks from the state a command was computed from to the board applying it (0 to
+    /// 8): added to robot.toml's actuation delay in the delay lines and the offline
     /// reference. The gateway measures it (`LinkHealth::command_lag`): 2 when it answers each
     /// state at once with the newest command, 1 when it waits for the state's own.
-    pub link_lag_ticks: f64,
+    pub link_lag_ticks: u32,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -160,7 +160,7 @@ impl Validate for ObserverConfig {
     fn validate(&self, c: &mut Check) {
         whole(c, "online.horizon_ms", self.online.horizon_ms, 1.0, MAX_HORIZON as f64);
         whole(c, "online.update_every_ms", self.online.update_every_ms, 1.0, 1000.0);
-        whole(c, "online.link_lag_ticks", self.online.link_lag_ticks, 0.0, 8.0);
+        c.within("online.link_lag_ticks", f64::from(self.online.link_lag_ticks), 0.0, 8.0);
         let o = &self.offline;
         c.within("offline.voltage_tolerance_v", o.voltage_tolerance_v, 0.001, 10.0);
         c.within("offline.periodic_pos_tol_rad", o.periodic_pos_tol_rad, 1e-12, 0.1);

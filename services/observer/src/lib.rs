@@ -101,7 +101,7 @@ impl Observer {
         let params = robot.leg_params();
         let gaits = Gaits::new(gait, &params)?;
         // The command computed from a state acts the link's lag plus the actuation delay later.
-        let delay_s = robot.delay_s() + config.online.link_lag_ticks * SAMPLE_PERIOD_S;
+        let delay_s = robot.delay_s() + f64::from(config.online.link_lag_ticks) * SAMPLE_PERIOD_S;
         let delay = DelayLine::new(delay_s, SAMPLE_PERIOD_S)?;
         let on = &config.online;
         let online = OnlineObserver::new(

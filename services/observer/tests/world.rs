@@ -72,7 +72,7 @@ fn ideal(truth: TruthSpec, delay_ms: f64) -> Scenario {
 /// The truth delay through the board that matches the observer's (robot.toml's delay and
 /// observer.toml's link lag), ms.
 fn matched_delay_ms() -> f64 {
-    robot().actuation.delay_ms + observer_config().online.link_lag_ticks - LINK_TICKS
+    robot().actuation.delay_ms + f64::from(observer_config().online.link_lag_ticks) - LINK_TICKS
 }
 
 fn harness(scenario: &Scenario, trot: ScheduledTrot) -> Harness<ScheduledTrot> {
@@ -164,7 +164,7 @@ fn matched_truth_gives_small_residuals_scaled_truth_larger_ones() {
 #[test]
 fn the_observer_adds_the_link_s_two_ticks_to_the_actuation_delay() {
     let robot_delay = robot().actuation.delay_ms;
-    assert_eq!(observer_config().online.link_lag_ticks, LINK_TICKS, "observer.toml");
+    assert_eq!(f64::from(observer_config().online.link_lag_ticks), LINK_TICKS, "observer.toml");
     let sums: Vec<(f64, Stats)> = [1.0, 2.0, 3.0, 4.0]
         .into_iter()
         .map(|d| (d, free_trot(&ideal(TruthSpec::NOMINAL, d))))
@@ -270,7 +270,7 @@ fn push_and_estimate_gain(
     let mut cfg = observer_config();
     cfg.momentum.gain_per_s = gain;
     // No board here: the command acts in the tick after its state.
-    cfg.online.link_lag_ticks = 0.0;
+    cfg.online.link_lag_ticks = 0;
     let mut ctl = scheduled(&cfg);
     let (mut worst, mut idle) = (0.0f64, 0.0f64);
     let ms = ((start + LENGTH + 0.05) * 1e3) as u64;

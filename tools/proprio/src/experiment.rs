@@ -199,7 +199,7 @@ impl Setup {
         c.online.horizon_ms = horizon;
         c.online.update_every_ms = every;
         // It is handed the command the board takes in, already [`COMMAND_LAG_TICKS`] late.
-        c.online.link_lag_ticks = 0.0;
+        c.online.link_lag_ticks = 0;
         c
     }
 }

@@ -151,10 +151,10 @@ pub fn run(a: &SysidArgs) -> anyhow::Result<()> {
         }
         warn(&format!("not a free-swing run ({contact}); fitting it anyway (--force)"));
     }
-    let mut lag_from = if a.link_lag_ticks.is_some() { "--link-lag-ticks" } else { "sysid.toml" };
-    if a.link_lag_ticks.is_none() {
-        if let Some((lag, share)) = measured_lag(&rec.link) {
-            lag_from = "recording";
+    let lag_from = match (a.link_lag_ticks, measured_lag(&rec.link)) {
+        (Some(_), _) => "--link-lag-ticks",
+        (None, None) => "sysid.toml",
+        (None, Some((lag, share))) => {
             if lag != config.fit.link_lag_ticks && !a.json {
                 eprintln!(
                     "proprio sysid: the recording's gateway measured a link lag of {lag} ticks \
@@ -164,8 +164,9 @@ pub fn run(a: &SysidArgs) -> anyhow::Result<()> {
                 );
             }
             config.fit.link_lag_ticks = lag;
+            "recording"
         }
-    }
+    };
     let states: Vec<_> = rec.states.iter().map(|(_, s)| *s).collect();
     let commands: Vec<_> = rec.commands.iter().map(|(_, c)| *c).collect();
     if states.is_empty() || commands.is_empty() {
@@ -247,7 +248,6 @@ pub fn run(a: &SysidArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// A warning on stderr, best effort (also with `--json`, whose document is on stdout).
 /// The link lag the recording's gateway measured: the most common lag of its last link health
 /// (`command_lag` is cumulative), if it counted any answer and the lag is one sysid fits with.
 fn measured_lag(link: &[(u64, LinkHealth)]) -> Option<(usize, f64)> {
@@ -256,6 +256,7 @@ fn measured_lag(link: &[(u64, LinkHealth)]) -> Option<(usize, f64)> {
     proprio_sysid::config::LINK_LAG_TICKS.contains(&lag).then_some((lag, share))
 }
 
+/// A warning on stderr, best effort (also with `--json`, whose document is on stdout).
 fn warn(message: &str) {
     use std::io::Write;
     let _ = writeln!(std::io::stderr().lock(), "proprio sysid: warning: {message}");

@@ -35,7 +35,7 @@ pub fn observer_config() -> ObserverConfig {
         include_str!("../../../../config/observer.toml"),
     )
     .unwrap();
-    c.online.link_lag_ticks = 0.0;
+    c.online.link_lag_ticks = 0;
     c
 }
 
