@@ -9,8 +9,9 @@
 //! flight of the bounding legs is from the end of the push to the end of the extension.
 //!
 //! An obstacle reported for a swinging leg ([`Bound::obstacle`]) replaces the rest of that
-//! leg's swing with the recovery: retract to the minimum length, swing forward higher, step
-//! down onto the obstacle; the other diagonal's two legs extend by `lift` meanwhile.
+//! leg's swing with the recovery: retract to the minimum length and back from where the toe hit
+//! (`back_off`), swing forward higher, step down onto the obstacle; the other diagonal's two legs
+//! extend by `lift` meanwhile.
 
 use crate::legs::{blend, Impedance, LegTarget};
 use proprio_gait::{BoundConfig, Leg, RecoverConfig};
@@ -95,6 +96,8 @@ struct Recovery {
     start: f64,
     /// The leg's target when it started.
     from: Vec2,
+    /// Its toe (measured, level frame) when it started.
+    hit: Vec2,
 }
 
 /// One bound of one pair.
@@ -163,13 +166,14 @@ impl Bound {
         t >= end
     }
 
-    /// An obstacle on `leg` at bound time `t`: start its recovery if it is a swinging leg of
-    /// this bound and none is under way. Returns whether it started.
-    pub fn obstacle(&mut self, leg: Leg, t: f64, current: Vec2) -> bool {
+    /// An obstacle on `leg` at bound time `t`, its target `current` and its toe `hit`
+    /// (measured, level frame): start its recovery if it is a swinging leg of this bound and
+    /// none is under way. Returns whether it started.
+    pub fn obstacle(&mut self, leg: Leg, t: f64, current: Vec2, hit: Vec2) -> bool {
         if self.recovery.is_some() || !self.pair.contains(leg) || !self.timeline.in_flight(t) {
             return false;
         }
-        self.recovery = Some(Recovery { leg, start: t, from: current });
+        self.recovery = Some(Recovery { leg, start: t, from: current, hit });
         true
     }
 
@@ -280,7 +284,9 @@ impl Bound {
             (c.retract_ms + c.swing_ms) * 1e-3,
             (c.retract_ms + c.swing_ms + c.extend_ms) * 1e-3,
         );
-        let retracted = Vec2::new(r.from.x, -c.retract_length);
+        // Back from the face first: a retract that kept the swing's x pressed the toe into the
+        // obstacle and pushed the body back, nose up, over its planted rear toes.
+        let retracted = Vec2::new(r.from.x.min(r.hit.x - c.back_off), -c.retract_length);
         let swing = Vec2::new(c.swing_x, -c.swing_depth);
         let land = Vec2::new(c.land_x, -c.land_depth);
         let toe = if t < t1 {
@@ -301,4 +307,50 @@ impl Bound {
 /// True if `leg` is on the other diagonal from `hit` (FL+RR and FR+RL are the diagonals).
 fn other_diagonal(hit: Leg, leg: Leg) -> bool {
     (hit.trot_offset() - leg.trot_offset()).abs() > 0.25
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proprio_gait::GaitConfig;
+
+    fn gait() -> GaitConfig {
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../config/gait.toml");
+        proprio_config::load(path).unwrap()
+    }
+
+    #[test]
+    fn a_recovering_toe_backs_off_the_face_it_hit_before_it_swings() {
+        let g = gait();
+        let mut recover = g.climb.recover;
+        recover.back_off = 0.04;
+        let mut bound = Bound::new(Pair::Front, g.climb.bound_front, recover, [Vec2::zeros(); 4]);
+        let t = bound.timeline().swing + 0.01;
+        // The swing aimed 15 cm ahead; the toe met the obstacle's face 7 cm ahead of its hip.
+        let (aim, hit) = (Vec2::new(0.15, -0.11), Vec2::new(0.07, -0.12));
+        assert!(bound.obstacle(Leg::FrontRight, t, aim, hit));
+        let retracted = bound.target(Leg::FrontRight, t + recover.retract_ms * 1e-3 - 1e-6, 0.0);
+        assert!((retracted.toe.x - (0.07 - 0.04)).abs() < 1e-3, "{:?}", retracted.toe);
+        assert!((retracted.toe.y + recover.retract_length).abs() < 1e-3, "{:?}", retracted.toe);
+        // Then it swings forward over the obstacle, and its partner goes on with the bound.
+        let swung = bound.target(
+            Leg::FrontRight,
+            t + (recover.retract_ms + recover.swing_ms) * 1e-3 - 1e-6,
+            0.0,
+        );
+        assert!((swung.toe.x - recover.swing_x).abs() < 1e-3, "{:?}", swung.toe);
+        assert!(!bound.obstacle(Leg::FrontLeft, t, aim, hit), "one recovery at a time");
+    }
+
+    #[test]
+    fn without_back_off_the_retract_is_never_ahead_of_the_toe() {
+        let g = gait();
+        let mut recover = g.climb.recover;
+        recover.back_off = 0.0;
+        let mut bound = Bound::new(Pair::Front, g.climb.bound_front, recover, [Vec2::zeros(); 4]);
+        let t = bound.timeline().swing + 0.01;
+        assert!(bound.obstacle(Leg::FrontLeft, t, Vec2::new(0.15, -0.11), Vec2::new(0.07, -0.12)));
+        let end = t + recover.retract_ms * 1e-3 - 1e-6;
+        assert!((bound.target(Leg::FrontLeft, end, 0.0).toe.x - 0.07).abs() < 1e-3);
+    }
 }

@@ -437,7 +437,7 @@ impl Behavior {
                 let Some(mut bound) = self.bound else { return };
                 if let Some((DetectionKind::Obstacle, leg)) = det {
                     let current = self.last_toe[leg.index()];
-                    if bound.obstacle(leg, gait_t, current) {
+                    if bound.obstacle(leg, gait_t, current, toes[leg.index()]) {
                         self.bound = Some(bound);
                         // The bound's clock goes on: the mode changes, not the gait time.
                         let start = self.mode_start;

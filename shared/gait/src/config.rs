@@ -246,6 +246,7 @@ impl Validate for ClimbConfig {
             c.within(&key(name), m, -0.2, 0.2);
         }
         c.within(&key("lift"), r.lift, 0.0, 0.1);
+        c.within(&key("back_off"), r.back_off, 0.0, 0.1);
         let f = &self.footing;
         c.within("climb.footing.min_load_n", f.min_load_n, 0.0, 500.0);
         c.within("climb.footing.grace_ms", f.grace_ms, 0.0, 10_000.0);
@@ -435,9 +436,12 @@ pub struct FootingConfig {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RecoverConfig {
-    /// Retract the leg that hit, ms, to `retract_length`, m.
+    /// Retract the leg that hit, ms, to `retract_length`, m...
     pub retract_ms: f64,
     pub retract_length: f64,
+    /// ...and `back_off` m behind where its toe was when it hit (measured), so that it leaves
+    /// the obstacle's face before it swings forward over it.
+    pub back_off: f64,
     /// Swing it forward and higher, to `(swing_x, −swing_depth)`, ms.
     pub swing_ms: f64,
     pub swing_x: f64,

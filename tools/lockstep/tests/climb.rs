@@ -169,3 +169,29 @@ fn the_brick_is_an_obstacle_on_the_right_leg_that_hit_it_and_the_robot_recovers(
         .iter()
         .any(|c| matches!(c.to, Mode::BoundFront | Mode::BoundRear)));
 }
+
+#[test]
+fn the_brick_scenario_is_climbed_from_several_seeds() {
+    // Before the recovery backed off the brick's face (`climb.recover.back_off`) one seed of
+    // 40 climbed it; with it, 19 of seeds 1–40 and 3 of seeds 1–8 (docs/results.md).
+    let obstacle = scenario("stairs-obstacle");
+    let robot = robot();
+    let observer = proprio_config::load(config("observer.toml")).unwrap();
+    let gait = proprio_config::load(config("gait.toml")).unwrap();
+    let mut top = Vec::new();
+    for seed in 1..=8 {
+        let runtime = Runtime::new(&robot, &observer, &gait, Task::Climb).unwrap();
+        let limits = Limits::for_robot(&robot, 5.0, 30.0);
+        let mut h = Harness::new(&robot, &obstacle, Some(seed), limits, runtime).unwrap();
+        for _ in 0..60_000 {
+            h.step();
+            if h.world().fell().is_some() || h.controller().behavior().mode() == Mode::Done {
+                break;
+            }
+        }
+        if h.world().stairs_climbed() == 10 && h.world().fell().is_none() {
+            top.push(seed);
+        }
+    }
+    assert!(top.len() >= 2, "to the top from seeds {top:?} of 1–8");
+}
