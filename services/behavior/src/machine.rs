@@ -583,10 +583,11 @@ impl Behavior {
     }
 
     fn start_bound(&mut self, t: f64, pair: Pair, reason: ChangeReason, leg: Option<Leg>) {
-        let (config, mode) = match pair {
+        let (mut config, mode) = match pair {
             Pair::Front => (self.climb.bound_front, Mode::BoundFront),
             Pair::Rear => (self.climb.bound_rear, Mode::BoundRear),
         };
+        config.push_length = config.push_length_for(self.felt_rise(pair));
         self.bound = Some(Bound::new(pair, config, self.climb.recover, self.last_toe));
         for leg in Leg::ALL.into_iter().filter(|&l| pair.contains(l)) {
             self.footing.reset(leg);
@@ -598,6 +599,15 @@ impl Behavior {
         self.confirmations = [(0, f64::NEG_INFINITY); 2];
         self.climbing_bound = reason == ChangeReason::StairContact;
         self.change(t, mode, reason, leg);
+    }
+
+    /// The felt rise of the step `pair` climbs next: the rear pair's was measured when the
+    /// front pair landed on it; the front pair has only the steps below (stairs repeat their
+    /// rise). `None` before any tread was felt.
+    fn felt_rise(&self, pair: Pair) -> Option<f64> {
+        let [front, rear] = self.terrain.standing_on();
+        let next = if pair == Pair::Front { front + 1 } else { rear + 1 };
+        (1..=next).rev().find_map(|k| self.terrain.estimate(k).and_then(|e| e.rise))
     }
 
     /// The target of `leg` at gait time `t`, filling its part of `status`.

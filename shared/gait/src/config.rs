@@ -284,6 +284,9 @@ impl BoundConfig {
             c.within(&key(name), m, -0.2, 0.2);
         }
         c.within(&key("push_pwm"), self.push_pwm, 0.0, 1.0);
+        c.within(&key("push_rise_gain"), self.push_rise_gain, 0.0, 2.0);
+        c.within(&key("push_rise_from"), self.push_rise_from, 0.0, 0.5);
+        c.within(&key("push_length_max"), self.push_length_max, self.push_length, REACH.1);
         c.within(&key("settle_preload"), self.settle_preload, 0.0, 0.1);
         c.within(&key("support_push"), self.support_push, 0.0, 200.0);
         c.within(&key("stance_kx"), self.stance_kx, 0.0, 20_000.0);
@@ -386,6 +389,12 @@ pub struct BoundConfig {
     pub push_ms: f64,
     pub push_length: f64,
     pub push_pwm: f64,
+    /// A taller step needs a longer stroke: for each m of the felt rise of the step the pair
+    /// climbs (else of the last step felt) above `push_rise_from`, `push_rise_gain` m more
+    /// stroke, at most `push_length_max` (0: the stroke is `push_length` whatever the rise).
+    pub push_rise_gain: f64,
+    pub push_rise_from: f64,
+    pub push_length_max: f64,
     /// Retract to `retract_length` (about the minimum, 0.1 m).
     pub retract_ms: f64,
     pub retract_length: f64,
@@ -414,6 +423,14 @@ pub struct BoundConfig {
     /// PD gains of the bounding legs during the bound.
     pub kp: f64,
     pub kd: f64,
+}
+
+impl BoundConfig {
+    /// The push's stroke for a step of felt rise `rise` (m; `None`: nothing felt yet).
+    pub fn push_length_for(&self, rise: Option<f64>) -> f64 {
+        let over = rise.map_or(0.0, |r| (r - self.push_rise_from).max(0.0));
+        (self.push_length + self.push_rise_gain * over).min(self.push_length_max)
+    }
 }
 
 /// Footing (beyond the paper): a leg meant to stand whose toe has carried less than

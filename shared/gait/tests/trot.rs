@@ -307,3 +307,25 @@ fn shapes_built_in_code_are_checked_too() {
     let e = Trot::new(TrotKind::Ground, &shape, 0.0, gains, &LegParams::TABLE_I).unwrap_err();
     assert_eq!(e, GaitError::Shape { gait: "trot" });
 }
+
+#[test]
+fn the_bound_s_stroke_follows_the_felt_rise_up_to_its_limit() {
+    let mut b = config().climb.bound_rear;
+    (b.push_length, b.push_rise_gain, b.push_rise_from, b.push_length_max) =
+        (0.26, 2.0, 0.155, 0.28);
+    let close = |a: f64, b: f64| (a - b).abs() < 1e-12;
+    assert!(close(b.push_length_for(None), 0.26), "nothing felt: the configured stroke");
+    assert!(close(b.push_length_for(Some(0.10)), 0.26), "below push_rise_from: unchanged");
+    assert!(close(b.push_length_for(Some(0.16)), 0.27));
+    assert!(close(b.push_length_for(Some(0.19)), 0.28), "capped at push_length_max");
+    b.push_rise_gain = 0.0;
+    assert!(close(b.push_length_for(Some(0.19)), 0.26), "gain 0: off");
+
+    let shipped = SHIPPED.to_owned();
+    let short = set(&shipped, "climb.bound_rear", "push_length_max", "0.2");
+    let e = parse(&short).unwrap_err().to_string();
+    assert!(e.contains("climb.bound_rear.push_length_max"), "{e}");
+    let gain = set(&shipped, "climb.bound_front", "push_rise_gain", "-1.0");
+    let e = parse(&gain).unwrap_err().to_string();
+    assert!(e.contains("climb.bound_front.push_rise_gain"), "{e}");
+}

@@ -173,7 +173,7 @@ fn the_brick_is_an_obstacle_on_the_right_leg_that_hit_it_and_the_robot_recovers(
 #[test]
 fn the_brick_scenario_is_climbed_from_several_seeds() {
     // Before the recovery backed off the brick's face (`climb.recover.back_off`) one seed of
-    // 40 climbed it; with it, 19 of seeds 1–40 and 3 of seeds 1–8 (docs/results.md).
+    // 40 climbed it; with it, 15 to 19 of seeds 1–40 and 3 of seeds 1–8 (docs/results.md).
     let obstacle = scenario("stairs-obstacle");
     let robot = robot();
     let observer = proprio_config::load(config("observer.toml")).unwrap();
