@@ -19,10 +19,12 @@ pub fn mass_matrix(p: &LegParams, k: &LegKinematics) -> Mat2 {
 
 /// The two lower links' centre Jacobians `J_ci`, which the mass matrix, the Coriolis vector
 /// and gravity all use: a forward-dynamics evaluation computes them once.
+#[inline]
 fn lower_com_jacobians(p: &LegParams, k: &LegKinematics) -> [Mat2; 2] {
     [k.lower_com_jacobian(p, 0), k.lower_com_jacobian(p, 1)]
 }
 
+#[inline]
 fn mass_matrix_with(p: &LegParams, k: &LegKinematics, jc: &[Mat2; 2]) -> Mat2 {
     let iu = p.upper_inertia_about_hip();
     let mut m = Mat2::new(iu, 0.0, 0.0, iu);
@@ -72,6 +74,7 @@ pub fn coriolis_vector(p: &LegParams, k: &LegKinematics, dtheta: Vec2) -> Vec2 {
     coriolis_vector_with(p, k, &lower_com_jacobians(p, k), dtheta)
 }
 
+#[inline]
 fn coriolis_vector_with(p: &LegParams, k: &LegKinematics, jc: &[Mat2; 2], dtheta: Vec2) -> Vec2 {
     let dphi = 0.5 * (dtheta[0] + dtheta[1]);
     let dpsi = 0.5 * (dtheta[0] - dtheta[1]);
@@ -112,6 +115,7 @@ pub fn gravity_from(p: &LegParams, k: &LegKinematics, gb: Vec2) -> Vec2 {
     gravity_with(p, k, &lower_com_jacobians(p, k), gb)
 }
 
+#[inline]
 fn gravity_with(p: &LegParams, k: &LegKinematics, jc: &[Mat2; 2], gb: Vec2) -> Vec2 {
     let mut g = Vec2::zeros();
     for (i, jc) in jc.iter().enumerate() {
@@ -125,6 +129,7 @@ fn gravity_with(p: &LegParams, k: &LegKinematics, jc: &[Mat2; 2], gb: Vec2) -> V
 /// Joint viscous friction at the two knees and the toe, as the generalized force `∂D/∂θ̇` of
 /// the dissipation function `D = ½·b_j·[Σ_i (β̇_i − θ̇_i)² + (β̇_0 − β̇_1)²]`. Returns the
 /// damping matrix `B_j` with `∂D/∂θ̇ = B_j·θ̇`.
+#[inline]
 pub fn joint_damping(p: &LegParams, k: &LegKinematics) -> Mat2 {
     let knee0 = k.dbeta[0] - Vec2::new(1.0, 0.0);
     let knee1 = k.dbeta[1] - Vec2::new(0.0, 1.0);
@@ -186,6 +191,8 @@ pub fn forward_dynamics(
 
 /// [`forward_dynamics`] with the kinematics `k` at `s.theta` and gravity `gb` in the leg frame
 /// ([`gravity_in_leg_frame`]`(p.g, pitch)`) already computed: the same result bit for bit.
+// Always inlined into the integrators' stages (see `integrate::acceleration_in`).
+#[inline(always)]
 pub fn forward_dynamics_in(
     p: &LegParams,
     k: &LegKinematics,
@@ -235,6 +242,7 @@ pub fn forward_dynamics_reduced_in(
 
 /// Solves `M·x = b` for the 2×2 mass matrix by Cramer's rule. `M` is positive definite for any
 /// validated parameters (`I_u > 0` on the diagonal), so the determinant is positive.
+#[inline]
 pub fn solve_spd(m: &Mat2, b: Vec2) -> Vec2 {
     let det = m[(0, 0)] * m[(1, 1)] - m[(0, 1)] * m[(1, 0)];
     Vec2::new(

@@ -13,17 +13,20 @@ use crate::dynamics::Accel;
 use crate::{LegParams, Mat2, Vec2};
 
 /// Viscous part, `b_m·θ̇`.
+#[inline]
 pub fn motor_viscous(p: &LegParams, dtheta: Vec2) -> Vec2 {
     p.b_m * dtheta
 }
 
 /// Whether the model has any Coulomb or static friction at all.
+#[inline]
 pub fn has_dry_friction(p: &LegParams) -> bool {
     p.tau_k > 0.0 || p.tau_s > 0.0
 }
 
 /// Given `M` and `h` (all generalized forces except the motors' Coulomb and static friction),
 /// returns `θ̈` with the stick–slip state of each motor.
+#[inline]
 pub fn resolve(p: &LegParams, m: &Mat2, h: Vec2, dtheta: Vec2) -> Accel {
     if !has_dry_friction(p) {
         return Accel { ddtheta: solve_spd(m, h), stuck: [false; 2], hold: h };
@@ -53,6 +56,7 @@ pub fn resolve(p: &LegParams, m: &Mat2, h: Vec2, dtheta: Vec2) -> Accel {
     }
 }
 
+#[inline]
 fn kinetic(p: &LegParams, rate: f64) -> f64 {
     if rate.abs() < p.stick_velocity {
         0.0
@@ -62,6 +66,7 @@ fn kinetic(p: &LegParams, rate: f64) -> f64 {
 }
 
 /// `M·θ̈ = h − f` with `θ̈_i = 0` for stuck motors, whose `f_i` (the holding torque) is returned.
+#[inline]
 fn solve_with_stuck(m: &Mat2, h: Vec2, f: Vec2, stuck: [bool; 2]) -> (Vec2, Vec2) {
     match stuck {
         [false, false] => (solve_spd(m, h - f), f),

@@ -47,6 +47,7 @@ pub enum Actuation {
 
 impl Actuation {
     /// The motors' electromagnetic torque at rate `dtheta`.
+    #[inline]
     pub fn torque(&self, p: &LegParams, dtheta: Vec2) -> Vec2 {
         match *self {
             Actuation::Pwm { pwm, voltage } => motor_torque(p, pwm, voltage, dtheta),
@@ -96,6 +97,9 @@ pub fn acceleration(p: &LegParams, model: ModelKind, s: &LegState, drive: &Drive
 /// [`acceleration`] with the drive's gravity `gb` in the leg frame already computed: the pitch
 /// is held over a step, so [`step`] takes its sine and cosine once, not at every evaluation.
 /// The kinematics `k` are those at `s.theta`.
+// Always inlined: the RK4 stages then keep the kinematics in registers instead of writing
+// them out and reading them back, and the per-step constants are computed once per step.
+#[inline(always)]
 fn acceleration_in(
     p: &LegParams,
     model: ModelKind,
@@ -136,6 +140,47 @@ pub fn step_from(
     drive: &Drive,
     dt: f64,
 ) -> LegState {
+    step_in(p, model, integrator, k, s, drive, gravity_in_leg_frame(p.g, drive.pitch), dt)
+}
+
+/// [`step_from`] for a caller that also has the drive's gravity in the leg frame,
+/// `gb = `[`gravity_in_leg_frame`]`(p.g, drive.pitch)`: the online observer integrates each
+/// sample's drive in several predictions, and takes its pitch's sine and cosine once. The same
+/// result bit for bit; `drive.pitch` is not used.
+#[allow(clippy::too_many_arguments)]
+pub fn step_in(
+    p: &LegParams,
+    model: ModelKind,
+    integrator: Integrator,
+    k: &LegKinematics,
+    s: &LegState,
+    drive: &Drive,
+    gb: Vec2,
+    dt: f64,
+) -> LegState {
+    let (s, first) = begin(p, model, k, s, drive, gb);
+    let next = match integrator {
+        Integrator::SemiImplicitEuler => {
+            let dtheta = s.dtheta + first.ddtheta * dt;
+            LegState::new(s.theta + dtheta * dt, dtheta)
+        }
+        Integrator::Rk4 => rk4(p, model, &s, drive, dt, gb, first.ddtheta),
+    };
+    end(p, model, &s, &first, next)
+}
+
+/// The start of a step: the first evaluation, at kinematics `k` if they are those at
+/// `s.theta`; a held motor creeping below the stick threshold is held at exactly zero, and the
+/// evaluation repeated. Returns the state the step starts from and its evaluation.
+#[inline(always)]
+fn begin(
+    p: &LegParams,
+    model: ModelKind,
+    k: &LegKinematics,
+    s: &LegState,
+    drive: &Drive,
+    gb: Vec2,
+) -> (LegState, Accel) {
     let own;
     let k = if k.theta == s.theta {
         k
@@ -143,23 +188,22 @@ pub fn step_from(
         own = LegKinematics::new(p, s.theta);
         &own
     };
-    let gb = gravity_in_leg_frame(p.g, drive.pitch);
     let mut first = acceleration_in(p, model, k, s, drive, gb);
     let mut start = *s;
     let s = &mut start;
     if first.stuck.iter().zip(s.dtheta.iter()).any(|(&stuck, &rate)| stuck && rate != 0.0) {
-        // A held motor creeping below the stick threshold is held at exactly zero; that moves
-        // only the rates, so `k` still holds.
+        // That moves only the rates, so `k` still holds.
         stop_motors(p, Some(k), s, first.stuck);
         first = acceleration_in(p, model, k, s, drive, gb);
     }
-    let mut next = match integrator {
-        Integrator::SemiImplicitEuler => {
-            let dtheta = s.dtheta + first.ddtheta * dt;
-            LegState::new(s.theta + dtheta * dt, dtheta)
-        }
-        Integrator::Rk4 => rk4(p, model, s, drive, dt, gb, first.ddtheta),
-    };
+    (start, first)
+}
+
+/// The end of a step from `s` (evaluated as `first`) to `next`: a motor whose rate crossed
+/// zero is stopped where static friction could hold it.
+#[inline(always)]
+fn end(p: &LegParams, model: ModelKind, s: &LegState, first: &Accel, next: LegState) -> LegState {
+    let mut next = next;
     if model == ModelKind::Full && has_dry_friction(p) {
         let stop = [0, 1].map(|i| {
             let crossed = s.dtheta[i] != 0.0 && next.dtheta[i].signum() != s.dtheta[i].signum();
@@ -202,25 +246,49 @@ fn rk4(
     gb: Vec2,
     a1: Vec2,
 ) -> LegState {
-    let at = |th: Vec2, dth: Vec2| {
-        acceleration_in(p, model, &LegKinematics::new(p, th), &LegState::new(th, dth), drive, gb)
-            .ddtheta
-    };
     let (q1, v1) = (s.dtheta, a1);
-    let (q2, v2) = {
-        let dth = s.dtheta + 0.5 * dt * v1;
-        (dth, at(s.theta + 0.5 * dt * q1, dth))
+    let (q2, v2) = rk4_stage(p, model, drive, gb, s, a1, 0.5 * dt, q1, v1);
+    let (q3, v3) = rk4_stage(p, model, drive, gb, s, a1, 0.5 * dt, q2, v2);
+    let (q4, v4) = rk4_stage(p, model, drive, gb, s, a1, dt, q3, v3);
+    rk4_sum(s, dt, &[q1, q2, q3, q4], &[v1, v2, v3, v4])
+}
+
+/// One RK4 stage from the step's start `s` (whose acceleration is `a1`) with the previous
+/// stage's rate `q` and acceleration `v`, `h` = dt/2 or dt: the state
+/// `(θ + h·q, θ̇ + h·v)` and its acceleration.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn rk4_stage(
+    p: &LegParams,
+    model: ModelKind,
+    drive: &Drive,
+    gb: Vec2,
+    s: &LegState,
+    a1: Vec2,
+    h: f64,
+    q: Vec2,
+    v: Vec2,
+) -> (Vec2, Vec2) {
+    let dth = s.dtheta + h * v;
+    let th = s.theta + h * q;
+    let same = |a: Vec2, b: Vec2| a.map(f64::to_bits) == b.map(f64::to_bits);
+    // A stage at the step's start state, bit for bit (a leg held at rest by static friction:
+    // zero rates and zero accelerations), is the first evaluation again; the model is a pure
+    // function of the state, so its result is `a1` exactly.
+    let a = if same(th, s.theta) && same(dth, s.dtheta) {
+        a1
+    } else {
+        let k = LegKinematics::new(p, th);
+        acceleration_in(p, model, &k, &LegState::new(th, dth), drive, gb).ddtheta
     };
-    let (q3, v3) = {
-        let dth = s.dtheta + 0.5 * dt * v2;
-        (dth, at(s.theta + 0.5 * dt * q2, dth))
-    };
-    let (q4, v4) = {
-        let dth = s.dtheta + dt * v3;
-        (dth, at(s.theta + dt * q3, dth))
-    };
+    (dth, a)
+}
+
+/// RK4's weighted sum of the four stages' rates `q` and accelerations `v`.
+#[inline(always)]
+fn rk4_sum(s: &LegState, dt: f64, q: &[Vec2; 4], v: &[Vec2; 4]) -> LegState {
     LegState::new(
-        s.theta + dt / 6.0 * (q1 + 2.0 * q2 + 2.0 * q3 + q4),
-        s.dtheta + dt / 6.0 * (v1 + 2.0 * v2 + 2.0 * v3 + v4),
+        s.theta + dt / 6.0 * (q[0] + 2.0 * q[1] + 2.0 * q[2] + q[3]),
+        s.dtheta + dt / 6.0 * (v[0] + 2.0 * v[1] + 2.0 * v[2] + v[3]),
     )
 }

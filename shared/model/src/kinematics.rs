@@ -24,6 +24,7 @@ pub fn w(a: f64) -> Vec2 {
 }
 
 /// Planar cross product `a × b = a_x·b_z − a_z·b_x`.
+#[inline]
 pub fn cross(a: Vec2, b: Vec2) -> f64 {
     a.x * b.y - a.y * b.x
 }
@@ -126,6 +127,9 @@ impl LegCurvature {
 impl LegKinematics {
     /// Computes the geometry of the leg at `theta`. Defined for every `θ`: `l2 > l1` keeps the
     /// square root real.
+    // Always inlined: a caller then computes only the fields it uses, and keeps them in
+    // registers (it is most of a model evaluation, which the simulation makes 240 of per ms).
+    #[inline(always)]
     pub fn new(p: &LegParams, theta: Vec2) -> Self {
         let (l1, l2) = (p.l1, p.l2);
         let phi = 0.5 * (theta[0] + theta[1]);
@@ -196,11 +200,13 @@ impl LegKinematics {
     }
 
     /// The Jacobian `J = ∂P/∂θ`; toe force F maps to motor torques as `τ = Jᵀ·F`.
+    #[inline]
     pub fn jacobian(&self) -> Mat2 {
         Mat2::from_columns(&self.dp)
     }
 
     /// Jacobian of the lower link `i`'s centre `(K_i + P)/2`, columns over θj.
+    #[inline]
     pub fn lower_com_jacobian(&self, p: &LegParams, i: usize) -> Mat2 {
         let l1 = p.l1;
         let col = |j: usize| {

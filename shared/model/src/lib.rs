@@ -45,7 +45,7 @@ pub mod residual;
 pub use delay::{DelayError, DelayLine};
 pub use dynamics::{energy, forward_dynamics, forward_dynamics_reduced, Accel, Energy};
 pub use frames::{leg_to_level, level_to_leg, pitch_rotation};
-pub use integrate::{step, step_from, Actuation, Drive, Integrator, ModelKind};
+pub use integrate::{step, step_from, step_in, Actuation, Drive, Integrator, ModelKind};
 pub use kinematics::{inverse_kinematics, IkError, LegKinematics};
 pub use params::LegParams;
 

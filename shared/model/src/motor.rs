@@ -9,11 +9,13 @@ use crate::{LegParams, Vec2};
 pub const DRIVE_EFFICIENCY: f64 = 0.95;
 
 /// Armature current, eqs. 3–4: `I = (0.95·V·PWM − Kt·θ̇)/R`, A.
+#[inline]
 pub fn motor_current(p: &LegParams, pwm: Vec2, voltage: f64, dtheta: Vec2) -> Vec2 {
     (DRIVE_EFFICIENCY * voltage * pwm - p.kt * dtheta) / p.r
 }
 
 /// Electromagnetic torque, eq. 2: `τ = Kt·I`, N·m.
+#[inline]
 pub fn motor_torque(p: &LegParams, pwm: Vec2, voltage: f64, dtheta: Vec2) -> Vec2 {
     p.kt * motor_current(p, pwm, voltage, dtheta)
 }
