@@ -20,9 +20,9 @@
 //!   force is held.
 
 use crate::SAMPLE_PERIOD_S;
-use proprio_model::dynamics::{coriolis_matrix, gravity, joint_damping, mass_matrix};
+use proprio_model::dynamics::{coriolis_matrix, gravity_from, joint_damping, mass_matrix};
 use proprio_model::motor::motor_torque;
-use proprio_model::{LegKinematics, LegParams, LegState, Vec2};
+use proprio_model::{gravity_in_leg_frame, LegKinematics, LegParams, LegState, Vec2};
 
 #[derive(Debug, Clone, Copy, Default)]
 struct LegMomentum {
@@ -70,11 +70,14 @@ impl MomentumObserver {
         let p = self.params;
         let dt = SAMPLE_PERIOD_S;
         let last_voltage = self.voltage;
+        // The pitch's gravity in the leg frame once for the four legs (`gravity(p, k, pitch)`
+        // is `gravity_from` of it, bit for bit).
+        let gb = gravity_in_leg_frame(p.g, pitch);
         for (leg, (s, &u)) in self.legs.iter_mut().zip(measured.iter().zip(pwm)) {
             let k = LegKinematics::new(&p, s.theta);
             let momentum = mass_matrix(&p, &k) * s.dtheta;
             let model = coriolis_matrix(&p, &k, s.dtheta).transpose() * s.dtheta
-                - gravity(&p, &k, pitch)
+                - gravity_from(&p, &k, gb)
                 - joint_damping(&p, &k) * s.dtheta
                 - p.b_m * s.dtheta
                 - s.dtheta.map(|w| {

@@ -12,7 +12,10 @@
 use crate::ring::Ring;
 use crate::SAMPLE_PERIOD_S;
 use proprio_model::residual::{residual, Residual};
-use proprio_model::{step, Drive, Integrator, LegParams, LegState, ModelKind, Vec2};
+use proprio_model::{
+    gravity_in_leg_frame, step_in, Drive, Integrator, LegKinematics, LegParams, LegState,
+    ModelKind, Vec2,
+};
 
 /// Longest prediction horizon, samples.
 pub const MAX_HORIZON: usize = 32;
@@ -38,7 +41,10 @@ pub struct OnlineObserver {
     every: usize,
     /// Measured states, newest first on `back(0)`.
     states: Ring<[LegState; 4], MAX_HORIZON>,
-    applied: Ring<Applied, MAX_HORIZON>,
+    /// What acted, with its gravity in the leg frame ([`gravity_in_leg_frame`] of its pitch):
+    /// each sample's drive is integrated in `horizon` predictions of four legs, and its pitch's
+    /// sine and cosine are taken once, here, not in every one of them.
+    applied: Ring<(Applied, Vec2), MAX_HORIZON>,
     /// Samples since the history was last cleared.
     samples: u64,
     prediction: [LegState; 4],
@@ -63,7 +69,7 @@ impl OnlineObserver {
             horizon: horizon.clamp(1, MAX_HORIZON),
             every: every.max(1),
             states: Ring::new([LegState::default(); 4]),
-            applied: Ring::new(Applied::default()),
+            applied: Ring::new((Applied::default(), Vec2::zeros())),
             samples: 0,
             prediction: [LegState::default(); 4],
             residual: [Residual::default(); 4],
@@ -96,7 +102,7 @@ impl OnlineObserver {
             self.predict(measured);
         }
         self.states.push(*measured);
-        self.applied.push(*now);
+        self.applied.push((*now, gravity_in_leg_frame(self.params.g, now.pitch)));
         self.samples += 1;
         due
     }
@@ -108,9 +114,12 @@ impl OnlineObserver {
         for (leg, start) in start.into_iter().enumerate() {
             let mut s = start;
             for age in (0..h).rev() {
-                let Some(a) = self.applied.back(age) else { return };
+                let Some((a, gb)) = self.applied.back(age) else { return };
                 let drive = Drive::pwm(a.pwm[leg], a.voltage).with_pitch(a.pitch);
-                s = step(&self.params, self.model, self.integrator, &s, &drive, SAMPLE_PERIOD_S);
+                // `proprio_model::step` with the sample's gravity taken once, bit for bit.
+                let p = &self.params;
+                let k = LegKinematics::new(p, s.theta);
+                s = step_in(p, self.model, self.integrator, &k, &s, &drive, gb, SAMPLE_PERIOD_S);
             }
             self.prediction[leg] = s;
             self.residual[leg] = residual(&s, &measured[leg]);
