@@ -250,8 +250,10 @@ impl World {
             body_contact: ContactKind::None,
             out: TickOutput::default(),
         };
+        let rot = world.body.rotation();
         for leg in 0..4 {
-            world.toes[leg].position = world.toe_world(leg).0;
+            let k = LegKinematics::new(&world.params, world.legs[leg].theta);
+            world.toes[leg].position = world.toe_world(leg, &k, &rot).0;
         }
         world.out = TickOutput {
             legs,
@@ -306,12 +308,12 @@ impl World {
         &self.out
     }
 
-    /// World offset from the body centre and world position of toe `leg`, with its
-    /// kinematics.
-    fn toe_world(&self, leg: usize) -> (Vec2, Vec2, LegKinematics) {
-        let k = LegKinematics::new(&self.params, self.legs[leg].theta);
-        let r = self.body.rotation() * (self.body_model.hip(leg) + k.toe);
-        (self.body.position() + r, r, k)
+    /// World position of toe `leg` and its offset from the body centre, from the leg's
+    /// kinematics `k` and the body's rotation `rot` (taken once per substep: the body turns
+    /// only at its end).
+    fn toe_world(&self, leg: usize, k: &LegKinematics, rot: &Mat2) -> (Vec2, Vec2) {
+        let r = rot * (self.body_model.hip(leg) + k.toe);
+        (self.body.position() + r, r)
     }
 
     fn substep(&mut self, t: f64, applied: &[Vec2; 4], voltage: f64, force_sum: &mut [Vec2; 4]) {
@@ -323,11 +325,12 @@ impl World {
         let mut treads = [None; 4];
         // Each leg's kinematics at the start of the substep: the contact search's, and the
         // first RK4 stage's (the legs do not move in between).
-        let mut kin = [None; 4];
+        // (An array literal, built in place: `array::from_fn` was not inlined and copied them.)
+        let kin = |leg: usize| LegKinematics::new(&self.params, self.legs[leg].theta);
+        let kin = [kin(0), kin(1), kin(2), kin(3)];
 
-        for leg in 0..4 {
-            let (toe, r, k) = self.toe_world(leg);
-            kin[leg] = Some(k);
+        for (leg, k) in kin.iter().enumerate() {
+            let (toe, r) = self.toe_world(leg, k, &rot);
             let touches = self.side_terrain[leg % 2].touches(toe, self.contact.toe_radius);
             let mut f = Vec2::zeros();
             let (mut kind, mut deepest) = (ContactKind::None, 0.0);
@@ -339,7 +342,7 @@ impl World {
                 let jac = k.jacobian();
                 let v = self.body.point_velocity(r) + rot * (jac * s.dtheta);
                 // M is positive definite for any valid parameters, so the inverse exists.
-                let m_inv = mass_matrix(&self.params, &k).try_inverse().unwrap_or_else(Mat2::zeros);
+                let m_inv = mass_matrix(&self.params, k).try_inverse().unwrap_or_else(Mat2::zeros);
                 let mut w = rot * jac * m_inv * jac.transpose() * rot.transpose();
                 if free {
                     w += body_mobility(self.body_model.mass, self.body_model.inertia, r);
@@ -401,9 +404,8 @@ impl World {
                 pitch: pitch_leg,
             };
             let s = self.legs[leg];
-            let k = kin[leg].unwrap_or_else(|| LegKinematics::new(&p, s.theta));
             self.legs[leg] =
-                step_from(&p, ModelKind::Full, Integrator::Rk4, &k, &s, &drive, self.dt);
+                step_from(&p, ModelKind::Full, Integrator::Rk4, &kin[leg], &s, &drive, self.dt);
         }
         if free {
             self.body_model.step(&mut self.body, net_f, net_m, self.g, self.dt);
