@@ -319,13 +319,18 @@ mod tests {
         proprio_config::load(path).unwrap()
     }
 
+    /// A front bound in its swing with `back_off`, and the time 10 ms into the swing.
+    fn swinging(back_off: f64) -> (Bound, RecoverConfig, f64) {
+        let g = gait();
+        let recover = RecoverConfig { back_off, ..g.climb.recover };
+        let bound = Bound::new(Pair::Front, g.climb.bound_front, recover, [Vec2::zeros(); 4]);
+        let t = bound.timeline().swing + 0.01;
+        (bound, recover, t)
+    }
+
     #[test]
     fn a_recovering_toe_backs_off_the_face_it_hit_before_it_swings() {
-        let g = gait();
-        let mut recover = g.climb.recover;
-        recover.back_off = 0.04;
-        let mut bound = Bound::new(Pair::Front, g.climb.bound_front, recover, [Vec2::zeros(); 4]);
-        let t = bound.timeline().swing + 0.01;
+        let (mut bound, recover, t) = swinging(0.04);
         // The swing aimed 15 cm ahead; the toe met the obstacle's face 7 cm ahead of its hip.
         let (aim, hit) = (Vec2::new(0.15, -0.11), Vec2::new(0.07, -0.12));
         assert!(bound.obstacle(Leg::FrontRight, t, aim, hit));
@@ -344,11 +349,7 @@ mod tests {
 
     #[test]
     fn without_back_off_the_retract_is_never_ahead_of_the_toe() {
-        let g = gait();
-        let mut recover = g.climb.recover;
-        recover.back_off = 0.0;
-        let mut bound = Bound::new(Pair::Front, g.climb.bound_front, recover, [Vec2::zeros(); 4]);
-        let t = bound.timeline().swing + 0.01;
+        let (mut bound, recover, t) = swinging(0.0);
         assert!(bound.obstacle(Leg::FrontLeft, t, Vec2::new(0.15, -0.11), Vec2::new(0.07, -0.12)));
         let end = t + recover.retract_ms * 1e-3 - 1e-6;
         assert!((bound.target(Leg::FrontLeft, end, 0.0).toe.x - 0.07).abs() < 1e-3);
