@@ -431,6 +431,12 @@ impl Behavior {
                     }) =>
             {
                 self.end_bound();
+                // The front toes are held by the riser's face: off it first, as the recovery
+                // backs off an obstacle, before the stand (standing up from the face pushed the
+                // body back, nose-up, over its rear toes).
+                for l in 0..2 {
+                    self.bound_end[l] = Vec2::new(toes[l].x - c.recover.back_off, toes[l].y);
+                }
                 self.change(t, Mode::Refused, ChangeReason::RiserOutOfReach, None);
             }
             Mode::BoundFront | Mode::BoundRear | Mode::Recover => {
