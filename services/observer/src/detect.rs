@@ -1,7 +1,7 @@
 //! Detection rules (paper III.A–B, docs/model.md §Detection), driven by the behavior's status.
 //!
 //! - **Stair**: during the ground trot, a leg whose phase is inside the stair detection window
-//!   (400–465 ms of the 800 ms cycle, the descending side short of touchdown) has an *offline*
+//!   (400–495 ms of the 800 ms cycle, the descending side short of touchdown) has an *offline*
 //!   position residual above the threshold (0.05 rad). The same rule runs in the tread trot,
 //!   with the window carried to the same part of its flight, for the next riser. Beyond the
 //!   paper, the momentum observer's toe force (level frame) must push the toe back, by at least

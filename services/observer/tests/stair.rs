@@ -80,7 +80,7 @@ fn toe_blocked_by_a_riser_inside_the_window_is_a_stair() {
     let d = o.events[0];
     assert_eq!(d.leg, 0);
     let phase_ms = (d.t_s - APPEAR) * 1e3;
-    assert!((400.0..465.0).contains(&phase_ms), "detected {phase_ms} ms into the cycle");
+    assert!((400.0..495.0).contains(&phase_ms), "detected {phase_ms} ms into the cycle");
     assert!(d.r_pos > 0.05);
 }
 

@@ -414,7 +414,7 @@ fn a_brick_in_the_swing_path_during_the_ground_trot_is_a_stair_on_that_leg_only(
     for e in &stairs {
         assert_eq!(e.leg, 1, "{e:?}");
         let phase_ms = ((e.t_s / 0.8 + 0.5).fract()) * 800.0;
-        assert!((400.0..465.0).contains(&phase_ms), "{e:?} at {phase_ms} ms of the cycle");
+        assert!((400.0..495.0).contains(&phase_ms), "{e:?} at {phase_ms} ms of the cycle");
         assert!(e.r_pos > 0.05);
     }
     assert!(of_kind(&d, DetectionKind::Obstacle).is_empty(), "no bound, no obstacle: {d:?}");

@@ -212,7 +212,7 @@ fn nearest_on_segment(a: Vec2, b: Vec2) -> Vec2 {
 /// Where in the ground trot a stair contact is looked for (paper III.A, IV.1).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct StairDetection {
-    /// Phase window, 400–465 ms of the 800 ms cycle by default: the descending side, ending
+    /// Phase window, 400–495 ms of the 800 ms cycle as shipped: the descending side, ending
     /// short of touchdown so that the floor is not taken for the stair.
     pub window: PhaseWindow,
     /// The tread trot's window: a toe meeting the next riser ends the tread trot (paper III.D

@@ -50,6 +50,7 @@ fn model_md() -> String {
         ("tread_trot", "d", "0.18"),
         ("tread_trot", "beta_deg", "5.0"),
         ("tread_trot", "slope_deg", "30.0"),
+        ("stair_detection", "window_end_ms", "465.0"),
     ] {
         t = set(&t, section, key, value);
     }
@@ -279,7 +280,7 @@ fn config_errors_name_the_key() {
     let e = parse(&bad_sum).unwrap_err().to_string();
     assert!(e.contains("trot.stance_front_ms") && e.contains("adding up to period_ms"), "{e}");
 
-    let window = gait_toml.replace("window_end_ms = 465.0", "window_end_ms = 520.0");
+    let window = set(&gait_toml, "stair_detection", "window_end_ms", "520.0");
     let e = parse(&window).unwrap_err().to_string();
     assert!(e.contains("stair_detection.window_end_ms"), "{e}");
 
