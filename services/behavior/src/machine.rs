@@ -434,8 +434,8 @@ impl Behavior {
                 // The front toes are held by the riser's face: off it first, as the recovery
                 // backs off an obstacle, before the stand (standing up from the face pushed the
                 // body back, nose-up, over its rear toes).
-                for l in 0..2 {
-                    self.bound_end[l] = Vec2::new(toes[l].x - c.recover.back_off, toes[l].y);
+                for (end, toe) in self.bound_end.iter_mut().zip(toes).take(2) {
+                    *end = Vec2::new(toe.x - c.recover.back_off, toe.y);
                 }
                 self.change(t, Mode::Refused, ChangeReason::RiserOutOfReach, None);
             }
