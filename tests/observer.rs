@@ -2,7 +2,9 @@
 //! `proprio trot` (the scheduled trot, publishing the behavior's status) and `proprio observer`,
 //! each a process under the test's own prefix; the test listens to `residuals` (and to
 //! `command`, to tell when the machine's scheduling rather than the observer moved the legs)
-//! on the bus.
+//! on the bus. The gateway answers at once (`--answer-wait-us 0`), so its commands act two
+//! ticks after their state where observer.toml guesses one: the observer has to take the lag
+//! from the gateway's link health.
 
 // Test code: a failed unwrap is a failed test (clippy.toml covers only `#[test]` and
 // `#[cfg(test)]` code, not an integration test's helpers).
@@ -79,6 +81,7 @@ fn observer_publishes_residuals_at_the_board_rate_and_reports() {
     // fault: the gateway holds its last command that long rather than zeroing the motors (5 ms
     // by default), which would drop the legs off the schedule.
     gw.args(["gateway", "--port", &pty, "--prefix", &prefix, "--command-timeout-ms", "25"])
+        .args(["--answer-wait-us", "0"])
         .arg("--config")
         .arg(config("gateway.toml"))
         .arg("--robot")
@@ -182,6 +185,10 @@ fn observer_publishes_residuals_at_the_board_rate_and_reports() {
     assert!(stairs.is_empty(), "stairs in free air: {stairs:?}");
     assert!(r["compute_us"]["count"].as_u64().unwrap() == cycles);
     assert!(r["compute_us"]["p50"].as_f64().unwrap() > 0.0);
+    // observer.toml's 1 at start; the 2 ticks the gateway measured from its first readings on
+    // (answering at once, about 99.5 % of the answers have lag 2 even on a loaded machine).
+    assert_eq!(r["link_lag_ticks"], 2, "{r}");
+    assert!(r["link_lag_changes"].as_u64().unwrap() >= 1, "{r}");
 }
 
 /// What the test keeps of one residuals sample.

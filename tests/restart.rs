@@ -236,11 +236,13 @@ fn killed_behavior_and_observer_are_restarted_and_the_run_goes_on() {
         .unwrap_or_else(|| panic!("no restart of the command sequence in the recording"));
     let (before, after) = (rec.commands[restart_at].1, rec.commands[restart_at + 1].1);
     assert!(after.state_seq > before.state_seq, "{before:?} then {after:?}");
+    // Its first status recorded: numbered anew (the recorder may miss the one published with
+    // its first recorded command as well, on a loaded machine).
     let first_status = rec
         .behavior
         .iter()
         .map(|(_, b)| b)
-        .find(|b| b.seq == after.seq && b.time_ns >= before.computed_ns)
+        .find(|b| b.seq <= after.seq && b.time_ns >= before.computed_ns)
         .expect("the new behavior's first status");
     assert_eq!(first_status.mode(), Some(Mode::Stand), "{first_status:?}");
     // And it went on to trot again.

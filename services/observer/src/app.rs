@@ -10,7 +10,10 @@
 //!    `--command-wait-us`, else the newest there is (counted) — and the behavior status that
 //!    went with it, run the observer, publish its [`Residuals`] on `residuals`;
 //! 3. every detection is traced at debug level, stair and obstacle detections at info;
-//! 4. on SIGINT/SIGTERM (or `--seconds`), write the report (`--report`).
+//! 4. every link-health reading of the gateway (`link` topic, 10 Hz) goes to the
+//!    [`LinkLagEstimate`]; when the lag most answers had is another one, the observer takes it
+//!    ([`Observer::set_link_lag`]) and says so at info;
+//! 5. on SIGINT/SIGTERM (or `--seconds`), write the report (`--report`).
 //!
 //! Which command and status go with a state, and the zero PWM of a board whose motors are off,
 //! are decided by the pure [`Pairing`] (see [`crate::pairing`]), which the in-process runtime
@@ -27,12 +30,12 @@
 
 use crate::pairing::{CommandMatch, Lookup, Pairing, StatusMatch};
 use crate::report::{DetectionEntry, ObserverReport};
-use crate::{Observer, ObserverConfig, SAMPLE_PERIOD_S};
+use crate::{LinkLagEstimate, Observer, ObserverConfig, SAMPLE_PERIOD_S};
 use anyhow::Context;
 use proprio_bus::status::{self, ChildStatus};
 use proprio_bus::{
-    qos, BehaviorStatus, Bus, Command, Detection, DetectionKind, Publisher, Queue, Residuals,
-    State, Subscriber, Topic, Wake,
+    qos, BehaviorStatus, Bus, Command, Detection, DetectionKind, LinkHealth, Publisher, Queue,
+    Residuals, State, Subscriber, Topic, Wake,
 };
 use proprio_config::RobotConfig;
 use proprio_gait::GaitConfig;
@@ -97,12 +100,15 @@ struct Counters {
     offline_valid: u64,
     online_valid: u64,
     detections_total: u64,
+    /// Times the measured link lag was taken.
+    link_lag_changes: u64,
 }
 
 struct Ports {
     states: Queue<State>,
     commands: Queue<Command>,
     behavior: Subscriber<BehaviorStatus>,
+    link: Subscriber<LinkHealth>,
     residuals: Publisher<Residuals>,
 }
 
@@ -125,6 +131,7 @@ pub fn run(args: &ObserverArgs) -> anyhow::Result<()> {
         states: bus.queue(Topic::State)?,
         commands: bus.queue(Topic::Command)?,
         behavior: bus.polled_subscriber::<BehaviorStatus>(Topic::Behavior, buffer)?,
+        link: bus.polled_subscriber::<LinkHealth>(Topic::Link, buffer)?,
         residuals: bus.publisher::<Residuals>(Topic::Residuals)?,
     };
     let until = args.seconds.map(|s| Instant::now() + Duration::from_secs_f64(s));
@@ -136,6 +143,7 @@ pub fn run(args: &ObserverArgs) -> anyhow::Result<()> {
         model = ?config.online.model,
         horizon_ms = config.online.horizon_ms,
         update_every_ms = config.online.update_every_ms,
+        link_lag_ticks = config.online.link_lag_ticks,
         "observer ready"
     );
     // The supervisor starts the next process on this, not on the line above.
@@ -148,6 +156,7 @@ pub fn run(args: &ObserverArgs) -> anyhow::Result<()> {
         ports: &ports,
         wait: Duration::from_micros(args.command_wait_us),
         pairing: Pairing::new(),
+        link_lag: LinkLagEstimate::new(),
         last_seq: None,
         n: Counters::default(),
         compute: Histogram::new(),
@@ -188,6 +197,7 @@ struct Loop<'a> {
     ports: &'a Ports,
     wait: Duration,
     pairing: Pairing,
+    link_lag: LinkLagEstimate,
     last_seq: Option<u64>,
     n: Counters,
     compute: Histogram,
@@ -204,6 +214,7 @@ impl Loop<'_> {
             }
         }
         self.last_seq = Some(s.seq);
+        self.follow_link_lag()?;
 
         let command = self.command_for(s)?;
         // The command source publishes its status before the command: read it after.
@@ -257,6 +268,24 @@ impl Loop<'_> {
             self.ports.commands.wait(deadline - now)?;
             self.read_commands()?;
         }
+    }
+
+    /// The gateway's link-health readings since the last call, into the lag estimate; a lag
+    /// measured anew is taken (see the module docs).
+    fn follow_link_lag(&mut self) -> anyhow::Result<()> {
+        let (estimate, mut measured) = (&mut self.link_lag, None);
+        self.ports.link.drain(|h| measured = estimate.update(&h).or(measured))?;
+        let Some(ticks) = measured else { return Ok(()) };
+        let before = self.observer.link_lag_ticks();
+        match self.observer.set_link_lag(ticks) {
+            Ok(true) => {
+                self.n.link_lag_changes += 1;
+                info!(link_lag_ticks = ticks, before, "link lag measured: the observer follows it");
+            }
+            Ok(false) => {}
+            Err(e) => warn!(link_lag_ticks = ticks, "cannot take the measured link lag: {e}"),
+        }
+        Ok(())
     }
 
     /// Every command queued since the last call, into the pairing.
@@ -314,6 +343,8 @@ fn report(lp: &Loop<'_>, observer: &Observer) -> ObserverReport {
         offline_valid_cycles: n.offline_valid,
         online_valid_cycles: n.online_valid,
         offline_rebuilds: observer.rebuilds(),
+        link_lag_ticks: observer.link_lag_ticks(),
+        link_lag_changes: n.link_lag_changes,
         detections_total: n.detections_total,
         detections_dropped: observer.dropped_detections(),
         detections: lp.detections.iter().map(DetectionEntry::from).collect(),

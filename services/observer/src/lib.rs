@@ -8,6 +8,8 @@
 //! - [`online`] — the memoryless online observer, full or reduced model, horizon H (II.D).
 //! - [`momentum`] — generalized-momentum estimate of the external joint torque and toe force.
 //! - [`detect`] — stair, obstacle and touchdown rules with debounce.
+//! - [`link_lag`] — the link's lag from a command's state to the board applying it, measured
+//!   from the gateway's link health.
 //! - [`config`] — `config/observer.toml`.
 //! - [`ring`] — the fixed-size history rings.
 //! - [`pairing`] — which command and behavior status go with each state, and the zero PWM of
@@ -21,10 +23,14 @@
 //! # Which PWM the observer uses
 //! The motors are driven through the gateway, which clamps each command to the drivers' limit
 //! `min(1, I_max·R/V)` (robot.toml `motor.I_max`) and the board applies it after the actuation
-//! delay (robot.toml `actuation.delay_ms`). The observer is handed the command the behavior
-//! published for this state sample (model frame, `online.pwm = "commanded"`) and repeats both
-//! steps itself: it clamps the command at the measured voltage and runs it through its own
-//! delay line, so that the PWM acting during sample k is the one commanded at k − d. With
+//! delay (robot.toml `actuation.delay_ms`), counted from the tick the board takes it in: one
+//! tick after its state when the gateway answered that state with it, more when it answered
+//! with an older command (the link's lag, [`link_lag`]). The observer is handed the command the
+//! behavior published for this state sample (model frame, `online.pwm = "commanded"`) and
+//! repeats both steps itself: it clamps the command at the measured voltage and runs it
+//! through its own delay line, so that the PWM acting during sample k is the one commanded at
+//! k − d, d the actuation delay plus the link's lag: observer.toml's `online.link_lag_ticks`
+//! until the lag is measured, then the measured one ([`Observer::set_link_lag`]). With
 //! `online.pwm = "applied"` the PWM given is taken as already acting (a simulator's truth). The
 //! gateway's own `safety.max_pwm` cap is not known here; at its default of 1 it changes nothing.
 //!
@@ -36,6 +42,7 @@
 pub mod app;
 pub mod config;
 pub mod detect;
+pub mod link_lag;
 pub mod momentum;
 pub mod offline;
 pub mod online;
@@ -45,6 +52,7 @@ pub mod ring;
 
 pub use config::{ObserverConfig, PwmSource};
 pub use detect::{DetectSettings, Detector};
+pub use link_lag::LinkLagEstimate;
 pub use momentum::MomentumObserver;
 pub use offline::{OfflineBuild, OfflineError, OfflineReference, OfflineSettings, Sample};
 pub use online::{Applied, OnlineObserver, MAX_HORIZON};
@@ -81,6 +89,9 @@ pub struct Observer {
     pwm_source: PwmSource,
     i_max: f64,
     voltage: f64,
+    /// robot.toml's actuation delay, s, and the link's lag in use, ticks.
+    actuation_delay_s: f64,
+    link_lag_ticks: u32,
     delays: [DelayLine<MAX_DELAY_STEPS>; 4],
     online: OnlineObserver,
     momentum: MomentumObserver,
@@ -136,6 +147,8 @@ impl Observer {
             pwm_source: on.pwm,
             i_max: robot.motor.i_max,
             voltage,
+            actuation_delay_s: robot.delay_s(),
+            link_lag_ticks: config.online.link_lag_ticks,
             delays: [delay; 4],
             online,
             momentum,
@@ -213,6 +226,32 @@ impl Observer {
         o.offline_valid = u8::from(offline.is_some());
         o.online_valid = u8::from(online.is_some());
         &self.out
+    }
+
+    /// Takes the link's lag as `ticks` from a command's state to the board applying it (a
+    /// measured lag, [`LinkLagEstimate`]): the delay lines keep their history and act with the
+    /// new delay from the next sample, the offline references are rebuilt with it in the
+    /// background (the old ones serve until then). Returns whether the lag changed; a delay the
+    /// lines cannot hold is an error and the lag stays.
+    pub fn set_link_lag(&mut self, ticks: u32) -> Result<bool, ObserverError> {
+        if ticks == self.link_lag_ticks {
+            return Ok(false);
+        }
+        let delay_s = self.actuation_delay_s + f64::from(ticks) * SAMPLE_PERIOD_S;
+        // Checked on a copy first so that an error leaves every line as it was.
+        let mut delays = self.delays;
+        for d in &mut delays {
+            d.set_delay(delay_s, SAMPLE_PERIOD_S)?;
+        }
+        self.delays = delays;
+        self.offline.set_delay(delay_s);
+        self.link_lag_ticks = ticks;
+        Ok(true)
+    }
+
+    /// The link's lag in use, ticks: observer.toml's until [`set_link_lag`](Self::set_link_lag).
+    pub fn link_lag_ticks(&self) -> u32 {
+        self.link_lag_ticks
     }
 
     /// The residuals of the last sample.
@@ -367,7 +406,8 @@ impl OfflineSet {
     fn start_if_needed(&mut self, params: &LegParams, kind: TrotKind, voltage: f64) {
         let reference = &self.refs[kind_index(kind)];
         let trot = self.gaits.trot(kind);
-        if self.build.is_some() || !reference.needs_recompute(trot, voltage, self.voltage_tolerance)
+        if self.build.is_some()
+            || !reference.needs_recompute(trot, voltage, self.delay_s, self.voltage_tolerance)
         {
             return;
         }
@@ -383,6 +423,17 @@ impl OfflineSet {
             // voltage is always a positive reading. Were it to, the table would be lost and
             // the next build would allocate a new one.
             Err(e) => self.failed = Some((kind, voltage, e)),
+        }
+    }
+
+    /// The references are to be simulated with `delay_s` from now on: a build with another
+    /// delay is given up (its table kept for the next), and each trot's reference is rebuilt
+    /// when that trot next runs.
+    fn set_delay(&mut self, delay_s: f64) {
+        self.delay_s = delay_s;
+        self.failed = None;
+        if let Some(build) = self.build.take() {
+            self.spare = build.into_table();
         }
     }
 

@@ -87,6 +87,7 @@ pub struct Sample {
 pub struct OfflineReference {
     trot: Trot,
     voltage: f64,
+    delay_s: f64,
     table: Vec<Sample>,
     periods: usize,
 }
@@ -129,6 +130,11 @@ impl OfflineReference {
     /// Supply voltage it was simulated at, V.
     pub fn voltage(&self) -> f64 {
         self.voltage
+    }
+
+    /// The delay from a command's state to its action it was simulated with, s.
+    pub fn delay_s(&self) -> f64 {
+        self.delay_s
     }
 
     /// Samples per period.
@@ -176,10 +182,19 @@ impl OfflineReference {
         residual(&self.expected(phase), measured)
     }
 
-    /// True if this reference does not describe `trot` at `voltage`: another trot (path,
-    /// period or gains), or a supply farther than `tolerance_v` from the one simulated.
-    pub fn needs_recompute(&self, trot: &Trot, voltage: f64, tolerance_v: f64) -> bool {
-        *trot != self.trot || (voltage.is_finite() && (voltage - self.voltage).abs() > tolerance_v)
+    /// True if this reference does not describe `trot` at `voltage` with `delay_s`: another
+    /// trot (path, period or gains), a supply farther than `tolerance_v` from the one simulated,
+    /// or another delay (the link's measured lag changed).
+    pub fn needs_recompute(
+        &self,
+        trot: &Trot,
+        voltage: f64,
+        delay_s: f64,
+        tolerance_v: f64,
+    ) -> bool {
+        *trot != self.trot
+            || (voltage.is_finite() && (voltage - self.voltage).abs() > tolerance_v)
+            || (delay_s - self.delay_s).abs() > 1e-9
     }
 
     pub fn kind(&self) -> TrotKind {
@@ -208,6 +223,7 @@ pub struct OfflineBuild {
     params: LegParams,
     trot: Trot,
     voltage: f64,
+    delay_s: f64,
     settings: OfflineSettings,
     limit: f64,
     delay: DelayLine<MAX_DELAY_STEPS>,
@@ -246,6 +262,7 @@ impl OfflineBuild {
             params: *params,
             trot: *trot,
             voltage,
+            delay_s,
             settings: *settings,
             limit: pwm_limit(settings.i_max, params.r, voltage),
             delay,
@@ -342,6 +359,7 @@ impl OfflineBuild {
         OfflineReference {
             trot: self.trot,
             voltage: self.voltage,
+            delay_s: self.delay_s,
             table: self.table,
             periods: self.period + 1,
         }
@@ -402,14 +420,16 @@ mod tests {
     }
 
     #[test]
-    fn recompute_when_the_gait_or_the_supply_changes() {
+    fn recompute_when_the_gait_the_supply_or_the_delay_changes() {
         let (p, trot) = trot();
         let r = OfflineReference::new(&p, &trot, 16.0, 0.003, &settings()).unwrap();
-        assert!(!r.needs_recompute(&trot, 16.2, 0.25));
-        assert!(r.needs_recompute(&trot, 15.7, 0.25));
-        assert!(r.needs_recompute(&trot.with_period(0.6).unwrap(), 16.0, 0.25));
+        assert_eq!(r.delay_s(), 0.003);
+        assert!(!r.needs_recompute(&trot, 16.2, 0.003, 0.25));
+        assert!(r.needs_recompute(&trot, 15.7, 0.003, 0.25));
+        assert!(r.needs_recompute(&trot.with_period(0.6).unwrap(), 16.0, 0.003, 0.25));
+        assert!(r.needs_recompute(&trot, 16.0, 0.004, 0.25));
         // A reading that is not a number keeps the reference.
-        assert!(!r.needs_recompute(&trot, f64::NAN, 0.25));
+        assert!(!r.needs_recompute(&trot, f64::NAN, 0.003, 0.25));
     }
 
     #[test]

@@ -32,6 +32,10 @@ pub struct ObserverReport {
     pub online_valid_cycles: u64,
     /// Rebuilds of the offline reference.
     pub offline_rebuilds: u64,
+    /// The link's lag the observer used at the end, ticks (observer.toml's `online.link_lag_ticks`
+    /// until the gateway's link health measured one), and how often a measured one was taken.
+    pub link_lag_ticks: u32,
+    pub link_lag_changes: u64,
     /// Detections made; the first [`crate::app::REPORT_DETECTIONS`] are listed.
     pub detections_total: u64,
     /// Detections the detector's own queue dropped.

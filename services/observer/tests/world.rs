@@ -4,13 +4,15 @@
 //! real time. The free-swing scenario holds the body in the air, so the trot is a free swing.
 //!
 //! # The delay the observer sees
-//! Through the board a command takes [`LINK_TICKS`] ticks from the state it was computed from
-//! before the board applies it — the gateway answers each state frame with the newest command,
-//! which is the one computed from the previous state, and the board applies it at its next tick
-//! — and then the world's own delay (`[truth] delay_ms`). The observer delays a command by
-//! observer.toml's `online.link_lag_ticks` (2) plus robot.toml's `actuation.delay_ms`
-//! (docs/model.md §Actuation delay), so a truth whose delay is robot.toml's matches it.
-//! [`the_observer_adds_the_link_s_two_ticks_to_the_actuation_delay`] measures it.
+//! Through the board a command takes the link's lag from the state it was computed from before
+//! the board applies it — 1 tick when the gateway answers each state frame with the command
+//! computed from it (the harness's default, as the shipped gateway), 2 when it answers with the
+//! newest, the one computed from the previous state ([`Answering::Newest`]) — and then the
+//! world's own delay (`[truth] delay_ms`). The observer delays a command by the link's lag,
+//! observer.toml's `online.link_lag_ticks` until the link health measures it, plus robot.toml's
+//! `actuation.delay_ms` (docs/model.md §Actuation delay), so a truth whose delay is robot.toml's
+//! matches it. [`the_observer_adds_the_measured_link_lag_to_the_actuation_delay`] measures it
+//! with both answers.
 //!
 //! The momentum test drives the world directly (no board, no link: the command acts in the
 //! tick after its state, so there the world's delay *is* the whole delay, and the observer is
@@ -24,7 +26,7 @@
 use proprio_bus::{leg_pair, Detection, DetectionKind, GaitId, Mode, Residuals, State};
 use proprio_config::RobotConfig;
 use proprio_gait::GaitConfig;
-use proprio_lockstep::{Controller, Harness, Limits, ScheduledTrot, TrotSchedule};
+use proprio_lockstep::{Answering, Controller, Harness, Limits, ScheduledTrot, TrotSchedule};
 use proprio_model::motor::{clamp_pwm, pwm_limit};
 use proprio_model::Vec2;
 use proprio_observer::config::ModelChoice;
@@ -32,8 +34,6 @@ use proprio_observer::{Observer, ObserverConfig};
 use proprio_sim::{ObstacleSpec, Scenario, SensorSpec, Side, TickOutput, TruthSpec, World};
 use std::path::PathBuf;
 
-/// Ticks from the state a command is computed from to the board tick that first applies it.
-const LINK_TICKS: f64 = 2.0;
 /// One trot period, ms.
 const PERIOD_MS: u64 = 800;
 
@@ -69,16 +69,24 @@ fn ideal(truth: TruthSpec, delay_ms: f64) -> Scenario {
     s
 }
 
-/// The truth delay through the board that matches the observer's (robot.toml's delay and
-/// observer.toml's link lag), ms.
+/// The truth delay through the board that matches the observer's (robot.toml's delay: the
+/// observer adds the link's measured lag to it), ms.
 fn matched_delay_ms() -> f64 {
-    robot().actuation.delay_ms + f64::from(observer_config().online.link_lag_ticks) - LINK_TICKS
+    robot().actuation.delay_ms
 }
 
 fn harness(scenario: &Scenario, trot: ScheduledTrot) -> Harness<ScheduledTrot> {
+    harness_answering(scenario, trot, Answering::SameCycle)
+}
+
+fn harness_answering(
+    scenario: &Scenario,
+    trot: ScheduledTrot,
+    answering: Answering,
+) -> Harness<ScheduledTrot> {
     let robot = robot();
     let limits = Limits::for_robot(&robot, 5.0, 30.0);
-    Harness::new(&robot, scenario, None, limits, trot).unwrap()
+    Harness::new(&robot, scenario, None, limits, trot).unwrap().answering(answering)
 }
 
 fn scheduled(config: &ObserverConfig) -> ScheduledTrot {
@@ -126,7 +134,13 @@ impl Stats {
 
 /// Four periods to settle, statistics over the next two.
 fn free_trot(scenario: &Scenario) -> Stats {
-    let mut h = harness(scenario, scheduled(&observer_config()));
+    free_trot_answering(scenario, Answering::SameCycle).0
+}
+
+/// [`free_trot`] with the harness answering as `answering` says; also the link lag the
+/// observer used at the end.
+fn free_trot_answering(scenario: &Scenario, answering: Answering) -> (Stats, u32) {
+    let mut h = harness_answering(scenario, scheduled(&observer_config()), answering);
     let mut st = Stats::default();
     run(&mut h, 6 * PERIOD_MS, |k, r, truth| {
         assert!(truth.toes.iter().all(|t| !t.kind.is_contact()), "free air");
@@ -135,7 +149,7 @@ fn free_trot(scenario: &Scenario) -> Stats {
         }
     });
     assert!(h.controller().detections().is_empty(), "{:?}", h.controller().detections());
-    st
+    (st, h.controller().observer().link_lag_ticks())
 }
 
 #[test]
@@ -162,30 +176,40 @@ fn matched_truth_gives_small_residuals_scaled_truth_larger_ones() {
 }
 
 #[test]
-fn the_observer_adds_the_link_s_two_ticks_to_the_actuation_delay() {
+fn the_observer_adds_the_measured_link_lag_to_the_actuation_delay() {
     let robot_delay = robot().actuation.delay_ms;
-    assert_eq!(f64::from(observer_config().online.link_lag_ticks), LINK_TICKS, "observer.toml");
-    let sums: Vec<(f64, Stats)> = [1.0, 2.0, 3.0, 4.0]
-        .into_iter()
-        .map(|d| (d, free_trot(&ideal(TruthSpec::NOMINAL, d))))
-        .collect();
-    for (d, s) in &sums {
-        eprintln!(
-            "truth delay {d} ms (robot.toml {robot_delay} ms): offline r_θ max {:.2e} rad, \
-             sum {:.4} rad",
-            s.offline_pos_max, s.offline_pos_sum
-        );
+    let configured = observer_config().online.link_lag_ticks;
+    // Same cycle (lag 1, observer.toml's guess) and answering at once (lag 2, which the
+    // observer only knows from the link health).
+    for (answering, lag) in [(Answering::SameCycle, 1), (Answering::Newest, 2)] {
+        let sums: Vec<(f64, Stats, u32)> = [1.0, 2.0, 3.0, 4.0, 5.0]
+            .into_iter()
+            .map(|d| {
+                let (st, used) = free_trot_answering(&ideal(TruthSpec::NOMINAL, d), answering);
+                (d, st, used)
+            })
+            .collect();
+        for (d, s, used) in &sums {
+            eprintln!(
+                "{answering:?}: truth delay {d} ms (robot.toml {robot_delay} ms), link lag used \
+                 {used} (observer.toml {configured}): offline r_θ max {:.2e} rad, sum {:.4} rad",
+                s.offline_pos_max, s.offline_pos_sum
+            );
+            assert_eq!(*used, lag, "{answering:?}: the observer follows the measured lag");
+        }
+        let best = sums.iter().min_by(|a, b| a.1.offline_pos_sum.total_cmp(&b.1.offline_pos_sum));
+        assert_eq!(best.unwrap().0, robot_delay, "{answering:?}");
+        // A truth delay a tick short of robot.toml's — what an observer counting one tick too
+        // many would have matched — gives residuals far above the matched ones, though still
+        // below the stair threshold.
+        let at = |d: f64| sums.iter().find(|(x, _, _)| *x == d).unwrap().1;
+        let (early, matched) = (at(robot_delay - 1.0), at(robot_delay));
+        assert!(early.offline_pos_sum > 10.0 * matched.offline_pos_sum, "{early:?} {matched:?}");
+        assert!(early.offline_pos_max < 0.05, "{early:?}");
     }
-    let best = sums.iter().min_by(|a, b| a.1.offline_pos_sum.total_cmp(&b.1.offline_pos_sum));
-    assert_eq!(best.unwrap().0, robot_delay);
-    // A truth delay 2 ms short of robot.toml's — what an observer leaving the link out would
-    // have matched — gives residuals far above the matched ones, though still below the stair
-    // threshold.
-    let early = sums.iter().find(|(d, _)| *d == robot_delay - LINK_TICKS).unwrap().1;
-    assert!(early.offline_pos_max > 0.005 && early.offline_pos_max < 0.05, "{early:?}");
 
-    // Handing the observer the command the board takes in (2 states late) on top of its own
-    // link lag is 2 ms too late for the online prediction.
+    // Handing the observer the command the board takes in (a tick late) on top of its own
+    // link lag is a tick too late for the online prediction.
     let lagged = |lag: usize| {
         let trot = scheduled(&observer_config()).with_command_lag(lag);
         let mut h = harness(&ideal(TruthSpec::NOMINAL, robot_delay), trot);
@@ -197,12 +221,12 @@ fn the_observer_adds_the_link_s_two_ticks_to_the_actuation_delay() {
         });
         worst
     };
-    let (lag0, lag2) = (lagged(0), lagged(LINK_TICKS as usize));
+    let (lag0, lag1) = (lagged(0), lagged(1));
     eprintln!(
-        "truth delay {robot_delay} ms: online r_θ max {lag0:.2e} rad, {lag2:.2e} with the \
-         command lagged 2"
+        "truth delay {robot_delay} ms: online r_θ max {lag0:.2e} rad, {lag1:.2e} with the \
+         command lagged 1"
     );
-    assert!(lag0 < 1e-4 && lag2 > 10.0 * lag0, "{lag0} vs {lag2}");
+    assert!(lag0 < 1e-4 && lag1 > 10.0 * lag0, "{lag0} vs {lag1}");
 }
 
 /// Drives `world` directly with `ctl`: the state of each tick (ideal sensors: the truth, as

@@ -249,6 +249,23 @@ impl CommandLag {
         self.ticks[1] as f64 / self.with_command() as f64
     }
 
+    /// The counts added since `earlier`, an older reading of the same cumulative counters; all
+    /// of `self` when any counter went down (the gateway restarted and counts from zero).
+    pub fn since(&self, earlier: &CommandLag) -> CommandLag {
+        let pairs = self.ticks.iter().zip(&earlier.ticks);
+        let restarted = pairs.clone().any(|(now, then)| now < then)
+            || self.beyond < earlier.beyond
+            || self.none < earlier.none;
+        if restarted {
+            return *self;
+        }
+        let mut ticks = [0; LAG_TICKS];
+        for (d, (now, then)) in ticks.iter_mut().zip(pairs) {
+            *d = now - then;
+        }
+        CommandLag { ticks, beyond: self.beyond - earlier.beyond, none: self.none - earlier.none }
+    }
+
     /// The lag most answers with a fresh command had, and their share of those answers; `None`
     /// without any, or when the most were `beyond`. Ties go to the shorter lag.
     pub fn most_common(&self) -> Option<(usize, f64)> {
@@ -332,6 +349,17 @@ mod tests {
         assert_eq!(lag.most_common(), Some((1, 0.5)), "a tie goes to the shorter lag");
         let beyond = CommandLag { beyond: 9, ..lag };
         assert_eq!(beyond.most_common(), None);
+    }
+
+    #[test]
+    fn command_lag_since_an_earlier_reading_is_the_counts_added_or_all_after_a_restart() {
+        let earlier = CommandLag { ticks: [0, 5, 100, 3, 0, 0, 0, 0], beyond: 1, none: 2 };
+        let now = CommandLag { ticks: [0, 95, 102, 3, 1, 0, 0, 0], beyond: 1, none: 4 };
+        let d = now.since(&earlier);
+        assert_eq!((d.ticks, d.beyond, d.none), ([0, 90, 2, 0, 1, 0, 0, 0], 0, 2));
+        assert_eq!(d.most_common().map(|(lag, _)| lag), Some(1));
+        let restarted = CommandLag { ticks: [0, 7, 0, 0, 0, 0, 0, 0], beyond: 0, none: 1 };
+        assert_eq!(restarted.since(&now), restarted);
     }
 
     #[test]

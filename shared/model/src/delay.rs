@@ -47,6 +47,12 @@ impl<const N: usize> DelayLine<N> {
     /// A line delaying by `delay_s` at step `dt_s`, holding zero PWM (motors off) until the
     /// first command has travelled through it.
     pub fn new(delay_s: f64, dt_s: f64) -> Result<Self, DelayError> {
+        let (whole, frac) = Self::split(delay_s, dt_s)?;
+        Ok(Self { buf: [Vec2::zeros(); N], head: 0, whole, frac })
+    }
+
+    /// The delay `delay_s` at step `dt_s` as whole steps and a fraction, if the line holds it.
+    fn split(delay_s: f64, dt_s: f64) -> Result<(usize, f64), DelayError> {
         if !(delay_s.is_finite() && dt_s.is_finite() && delay_s >= 0.0 && dt_s > 0.0) {
             return Err(DelayError::Invalid { delay_s, dt_s });
         }
@@ -55,12 +61,19 @@ impl<const N: usize> DelayLine<N> {
         let rounded = steps.round();
         let steps = if (steps - rounded).abs() < 1e-9 { rounded } else { steps };
         let whole = steps.floor();
-        let frac = steps - whole;
         // u[k − n − 1] must still be in the buffer next to u[k].
         if whole + 2.0 > N as f64 {
             return Err(DelayError::TooLong { delay_s, max_s: (N as f64 - 2.0) * dt_s });
         }
-        Ok(Self { buf: [Vec2::zeros(); N], head: 0, whole: whole as usize, frac })
+        Ok((whole as usize, steps - whole))
+    }
+
+    /// Changes the delay to `delay_s` at step `dt_s`, keeping the history: from the next
+    /// [`applied`](Self::applied) on, the PWM of the new delay ago acts (a link whose measured
+    /// lag changed). On an error the line keeps its delay.
+    pub fn set_delay(&mut self, delay_s: f64, dt_s: f64) -> Result<(), DelayError> {
+        (self.whole, self.frac) = Self::split(delay_s, dt_s)?;
+        Ok(())
     }
 
     /// The delay in steps, `n + f`.

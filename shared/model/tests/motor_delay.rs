@@ -74,6 +74,23 @@ fn delay_line_rejects_what_it_cannot_hold() {
 }
 
 #[test]
+fn a_delay_changed_keeps_its_history() {
+    let mut d: DelayLine<8> = DelayLine::new(0.004, 0.001).unwrap();
+    for k in 1..=6 {
+        d.push(Vec2::new(k as f64, 0.0));
+    }
+    assert_eq!(d.applied().x, 2.0);
+    // One tick less of link lag: the command of 3 ms ago acts now, not a reset line's zero.
+    d.set_delay(0.003, 0.001).unwrap();
+    assert_eq!((d.delay_steps(), d.applied().x), (3.0, 3.0));
+    assert_eq!(d.push(Vec2::new(7.0, 0.0)).x, 4.0);
+    // What the line cannot hold is refused and the delay stays.
+    assert!(matches!(d.set_delay(0.007, 0.001), Err(DelayError::TooLong { .. })));
+    assert!(matches!(d.set_delay(f64::NAN, 0.001), Err(DelayError::Invalid { .. })));
+    assert_eq!(d.delay_steps(), 3.0);
+}
+
+#[test]
 fn residuals_follow_eqs_6_and_7() {
     let a = LegState::new(Vec2::new(1.0, -1.0), Vec2::new(2.0, 3.0));
     let b = LegState::new(Vec2::new(1.1, -1.3), Vec2::new(1.0, 5.0));

@@ -1,7 +1,7 @@
 //! What commands the robot in the harness: the services' pure step functions behind one
 //! trait, called once per state sample on the harness's thread.
 
-use proprio_bus::{set_leg_pair, Command, State};
+use proprio_bus::{set_leg_pair, Command, LinkHealth, State};
 use proprio_model::motor::{pd, PdGains};
 use proprio_model::{inverse_kinematics, IkError, LegParams, Vec2};
 
@@ -9,6 +9,13 @@ use proprio_model::{inverse_kinematics, IkError, LegParams, Vec2};
 /// simulated time), no allocation.
 pub trait Controller {
     fn step(&mut self, state: &State, now_ns: u64) -> Command;
+
+    /// The gateway core's link health, every [`HEALTH_PERIOD_TICKS`](crate::HEALTH_PERIOD_TICKS)
+    /// ticks after that tick's [`step`](Self::step), as the gateway publishes it to the
+    /// processes. Ignored unless the controller follows something the link measures (the
+    /// [`Runtime`](crate::Runtime)'s observer takes the link's lag from it); a controller that
+    /// wraps another hands it on.
+    fn link_health(&mut self, _health: &LinkHealth) {}
 }
 
 /// Holds every leg's toe at one point of its leg frame with PD (paper eq. 5): the robot

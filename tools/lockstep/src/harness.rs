@@ -13,6 +13,33 @@ use proprio_wire::{Decoder, MAX_FRAME};
 pub const FRAME_IN_NS: u64 = 45_000;
 /// Simulated time the controller takes.
 pub const COMPUTE_NS: u64 = 30_000;
+/// Ticks between the link-health readings handed to the controller
+/// ([`Controller::link_health`]): the gateway's shipped `bus.health_period_ms`, 100.
+pub const HEALTH_PERIOD_TICKS: u64 = 100;
+
+/// How the harness's gateway answers a state: the gateway's answer wait
+/// (`bus.answer_wait_us`), which the harness does not sleep through but decides by.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Answering {
+    /// With the command computed from the state itself, which the board applies at its next
+    /// tick (lag 1): the gateway waited for it. A stalled controller ([`crate::Stalling`])
+    /// computes none, and its last command answers, as when the gateway's wait runs out.
+    SameCycle,
+    /// At once with the newest command, computed from the state before (lag 2): no wait.
+    Newest,
+}
+
+impl Answering {
+    /// What a gateway waiting up to `wait_us` for a state's own command does with a controller
+    /// that takes [`COMPUTE_NS`]: same cycle when the wait covers the compute time.
+    pub fn for_wait_us(wait_us: f64) -> Self {
+        if wait_us * 1e3 >= COMPUTE_NS as f64 {
+            Answering::SameCycle
+        } else {
+            Answering::Newest
+        }
+    }
+}
 
 /// Why a harness could not be built.
 #[derive(Debug, thiserror::Error)]
@@ -45,13 +72,17 @@ pub struct Harness<C: Controller> {
     to_board: Decoder,
     pending: Vec<BoardInbound>,
     latest: Option<Command>,
+    answering: Answering,
+    ticks: u64,
     out: [u8; MAX_FRAME],
     wire: Vec<u8>,
 }
 
 impl<C: Controller> Harness<C> {
     /// A harness running `scenario` (its `[run] seed` unless `seed` overrides it) for `robot`,
-    /// with the gateway's command timeout and PWM cap of `limits`.
+    /// with the gateway's command timeout and PWM cap of `limits`, answering each state with
+    /// the command computed from it (the shipped gateway's; [`answering`](Self::answering)
+    /// for the other way).
     pub fn new(
         robot: &RobotConfig,
         scenario: &Scenario,
@@ -76,11 +107,19 @@ impl<C: Controller> Harness<C> {
             to_board: Decoder::new(),
             pending: Vec::with_capacity(16),
             latest: None,
+            answering: Answering::SameCycle,
+            ticks: 0,
             out,
             wire: Vec::with_capacity(4 * MAX_FRAME),
         };
         h.deliver(n);
         Ok(h)
+    }
+
+    /// The harness answering states as `answering` says.
+    pub fn answering(mut self, answering: Answering) -> Self {
+        self.answering = answering;
+        self
     }
 
     /// Puts `n` bytes of `self.out` on the wire to the board.
@@ -117,19 +156,41 @@ impl<C: Controller> Harness<C> {
         let mut last_state = None;
         let mut last_command = None;
         for s in states.iter().take(n_states).flatten() {
-            // As the gateway: answer the state with the newest command, then the controller
-            // computes the next one from it.
-            let reply_at = t_ns + FRAME_IN_NS;
-            if let Ok((n, _)) = self.link.answer(s, self.latest.as_ref(), reply_at, &mut self.out) {
-                self.deliver(n);
-            }
-            let c = self.controller.step(s, t_ns + FRAME_IN_NS + COMPUTE_NS);
-            self.latest = Some(c);
+            let computed_at = t_ns + FRAME_IN_NS + COMPUTE_NS;
+            let c = match self.answering {
+                // As the gateway with an answer wait: the controller computes from the state,
+                // and the state is answered with that command.
+                Answering::SameCycle => {
+                    let c = self.controller.step(s, computed_at);
+                    self.latest = Some(c);
+                    self.answer(s, computed_at);
+                    c
+                }
+                // As the gateway without one: answer with the newest command, then the
+                // controller computes the next one from the state.
+                Answering::Newest => {
+                    self.answer(s, t_ns + FRAME_IN_NS);
+                    let c = self.controller.step(s, computed_at);
+                    self.latest = Some(c);
+                    c
+                }
+            };
             last_state = Some(*s);
             last_command = Some(c);
         }
+        self.ticks += 1;
+        if self.ticks.is_multiple_of(HEALTH_PERIOD_TICKS) {
+            self.controller.link_health(&self.link.health(true));
+        }
         let truth = self.world().output();
         Step { state: last_state, command: last_command, truth }
+    }
+
+    /// Answers `s` with the newest command at `reply_at` (ns), onto the wire to the board.
+    fn answer(&mut self, s: &State, reply_at: u64) {
+        if let Ok((n, _)) = self.link.answer(s, self.latest.as_ref(), reply_at, &mut self.out) {
+            self.deliver(n);
+        }
     }
 
     /// The world behind the board.

@@ -4,14 +4,18 @@
 //! command and the behavior's status and publishes the residuals the behavior sees next. The
 //! observer's inputs come from the observer's own [`Pairing`], as in the observer process: a
 //! board whose motors are off (`proprio_wire::Status::driving`) applies zero PWM and the legs
-//! follow no gait.
+//! follow no gait. The gateway core's link health goes to the observer's
+//! [`LinkLagEstimate`], as in the observer process: the observer delays the commands by the
+//! link's measured lag.
 
 use crate::controller::Controller;
 use proprio_behavior::{Behavior, BehaviorError, ModeChange, Task};
-use proprio_bus::{BehaviorStatus, Command, Detection, Residuals, State, TerrainEstimate};
+use proprio_bus::{
+    BehaviorStatus, Command, Detection, LinkHealth, Residuals, State, TerrainEstimate,
+};
 use proprio_config::RobotConfig;
 use proprio_gait::GaitConfig;
-use proprio_observer::{Observer, ObserverConfig, ObserverError, Pairing};
+use proprio_observer::{LinkLagEstimate, Observer, ObserverConfig, ObserverError, Pairing};
 
 /// Detections and mode changes [`Runtime`] makes room for at construction.
 pub const EVENTS_RESERVED: usize = 4096;
@@ -37,6 +41,7 @@ pub struct Runtime {
     changes: Vec<ModeChange>,
     published: u64,
     terrain: TerrainEstimate,
+    link_lag: LinkLagEstimate,
 }
 
 impl Runtime {
@@ -56,6 +61,7 @@ impl Runtime {
             changes: Vec::with_capacity(EVENTS_RESERVED),
             published: 0,
             terrain: TerrainEstimate::default(),
+            link_lag: LinkLagEstimate::new(),
         })
     }
 
@@ -112,5 +118,13 @@ impl Controller for Runtime {
         self.residuals = *r;
         self.status = out.status;
         out.command
+    }
+
+    fn link_health(&mut self, health: &LinkHealth) {
+        if let Some(ticks) = self.link_lag.update(health) {
+            // The estimate's lags (1–7 ticks) on robot.toml's delay (≤ 50 ms) fit the observer's
+            // delay lines; were one not to, the observer would keep its lag.
+            let _ = self.observer.set_link_lag(ticks);
+        }
     }
 }

@@ -13,8 +13,9 @@
 //!   [`Observer`] run on every state with the command just computed from it (what the
 //!   observer process pairs by `Command::state_seq`), or the one the board takes in
 //!   ([`ScheduledTrot::with_command_lag`]), through the observer's own [`Pairing`] (so a board
-//!   whose motors are off gives it zero PWM, as in the observer process). It keeps the latest
-//!   [`Residuals`] and every [`Detection`].
+//!   whose motors are off gives it zero PWM, as in the observer process), its link lag
+//!   following the gateway core's measurement ([`Controller::link_health`]). It keeps the
+//!   latest [`Residuals`] and every [`Detection`].
 //! - [`hold_body_for_free_swing`] — a scenario's body held in the air, so the same trot is a
 //!   free swing (the paper's Table II set-up; `free-swing.toml` already holds it).
 //!
@@ -24,13 +25,13 @@
 
 use crate::controller::Controller;
 use proprio_bus::{
-    set_leg_pair, BehaviorStatus, Command, Detection, GaitId, Mode, Residuals, State,
+    set_leg_pair, BehaviorStatus, Command, Detection, GaitId, LinkHealth, Mode, Residuals, State,
 };
 use proprio_config::RobotConfig;
 use proprio_gait::{GaitConfig, GaitError, Leg, Trot, TrotKind};
 use proprio_model::motor::pd;
 use proprio_model::{LegParams, Vec2};
-use proprio_observer::{Observer, ObserverConfig, ObserverError, Pairing};
+use proprio_observer::{LinkLagEstimate, Observer, ObserverConfig, ObserverError, Pairing};
 use proprio_sim::Scenario;
 use proprio_wire::Status;
 
@@ -187,10 +188,11 @@ pub const MAX_COMMAND_LAG: usize = 8;
 ///
 /// By default the observer is handed, with each state, the command computed from it — what
 /// the observer process does (it pairs them by `Command::state_seq`) — so its delay line must
-/// stand for the whole loop: the 2 ticks the command takes to reach the board's delay (the
-/// gateway answers each state frame with the newest command, the one computed from the
-/// previous state; the board applies it at its next tick) plus the board's own. See
-/// [`with_command_lag`](Self::with_command_lag) for the other choice.
+/// stand for the whole loop: the link's lag, the ticks the command takes to reach the board's
+/// delay (1 when the gateway answers each state frame with the command computed from it, 2
+/// with the newest, the one computed from the previous state; the board applies it at its
+/// next tick; measured from the link health as the observer process does), plus the board's
+/// own. See [`with_command_lag`](Self::with_command_lag) for the other choice.
 #[derive(Debug)]
 pub struct ScheduledTrot {
     schedule: TrotSchedule,
@@ -205,6 +207,7 @@ pub struct ScheduledTrot {
     detections: Vec<Detection>,
     published: u64,
     steps: u64,
+    link_lag: LinkLagEstimate,
 }
 
 impl ScheduledTrot {
@@ -233,13 +236,14 @@ impl ScheduledTrot {
             detections: Vec::with_capacity(DETECTIONS_RESERVED),
             published: 0,
             steps: 0,
+            link_lag: LinkLagEstimate::new(),
         }
     }
 
     /// Hands the observer, with state k, the command computed from state k − `ticks` (zero
-    /// PWM before the first), at most [`MAX_COMMAND_LAG`]: with `ticks` = 2 it is the command
-    /// the board takes into its actuation delay at tick k, so that robot.toml's delay need
-    /// only be the board's.
+    /// PWM before the first), at most [`MAX_COMMAND_LAG`]: with `ticks` the link's lag it is
+    /// the command the board takes into its actuation delay at tick k, so that, with the
+    /// observer's own link lag 0, robot.toml's delay need only be the board's.
     pub fn with_command_lag(mut self, ticks: usize) -> Self {
         self.lag = ticks.min(MAX_COMMAND_LAG);
         self
@@ -293,6 +297,14 @@ impl Controller for ScheduledTrot {
         self.status = status;
         self.steps += 1;
         command
+    }
+
+    fn link_health(&mut self, health: &LinkHealth) {
+        if let Some(ticks) = self.link_lag.update(health) {
+            // 1–7 ticks on robot.toml's delay (≤ 50 ms) fit the delay lines; were one not to,
+            // the observer would keep its lag.
+            let _ = self.observer.set_link_lag(ticks);
+        }
     }
 }
 

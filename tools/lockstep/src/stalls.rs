@@ -13,7 +13,7 @@
 //! stream).
 
 use crate::controller::Controller;
-use proprio_bus::{Command, State};
+use proprio_bus::{Command, LinkHealth, State};
 use proprio_sim::rng::Rng;
 
 /// How often and how long the host stalls.
@@ -71,6 +71,10 @@ impl<C: Controller> Controller for Stalling<C> {
             self.count += 1;
         }
         c
+    }
+
+    fn link_health(&mut self, health: &LinkHealth) {
+        self.inner.link_health(health);
     }
 }
 

@@ -8,8 +8,8 @@
 use proprio_behavior::{ChangeReason, Task};
 use proprio_bus::{DetectionKind, Mode};
 use proprio_config::RobotConfig;
-use proprio_gateway::Limits;
-use proprio_lockstep::{Harness, Runtime};
+use proprio_gateway::{GatewayConfig, Limits};
+use proprio_lockstep::{Answering, Harness, Runtime};
 use proprio_sim::{ContactKind, Event, Scenario};
 use std::path::PathBuf;
 
@@ -173,16 +173,21 @@ fn the_brick_is_an_obstacle_on_the_right_leg_that_hit_it_and_the_robot_recovers(
 #[test]
 fn the_brick_scenario_is_climbed_from_several_seeds() {
     // Before the recovery backed off the brick's face (`climb.recover.back_off`) one seed of
-    // 40 climbed it; with it, 15 to 19 of seeds 1–40 and 3 of seeds 1–8 (docs/results.md).
+    // 40 climbed it; with it, 15 of seeds 1–40 answered at once (lag 2) and 11 same-cycle
+    // (lag 1, the shipped gateway's), 5 of seeds 1–20 (docs/results.md). As `proprio sim
+    // --in-process` runs it: the shipped gateway.toml's timeout and answer wait.
     let obstacle = scenario("stairs-obstacle");
     let robot = robot();
     let observer = proprio_config::load(config("observer.toml")).unwrap();
     let gait = proprio_config::load(config("gait.toml")).unwrap();
+    let gateway: GatewayConfig = proprio_config::load(config("gateway.toml")).unwrap();
     let mut top = Vec::new();
-    for seed in 1..=8 {
+    for seed in 1..=20 {
         let runtime = Runtime::new(&robot, &observer, &gait, Task::Climb).unwrap();
-        let limits = Limits::for_robot(&robot, 5.0, 30.0);
-        let mut h = Harness::new(&robot, &obstacle, Some(seed), limits, runtime).unwrap();
+        let limits = Limits::from_config(&gateway, &robot);
+        let mut h = Harness::new(&robot, &obstacle, Some(seed), limits, runtime)
+            .unwrap()
+            .answering(Answering::for_wait_us(gateway.bus.answer_wait_us));
         for _ in 0..60_000 {
             h.step();
             if h.world().fell().is_some() || h.controller().behavior().mode() == Mode::Done {
@@ -193,5 +198,5 @@ fn the_brick_scenario_is_climbed_from_several_seeds() {
             top.push(seed);
         }
     }
-    assert!(top.len() >= 2, "to the top from seeds {top:?} of 1–8");
+    assert!(top.len() >= 3, "to the top from seeds {top:?} of 1–20");
 }

@@ -63,7 +63,9 @@ fn standing_pd_holds_height_for_ten_seconds_through_the_link() {
     assert!(h.world().fell().is_none());
     let health = h.link().health(true);
     assert_eq!(health.crc_errors + health.seq_gaps, 0);
-    assert_eq!(health.commands_zeroed_by_timeout, 1, "only the first reply, before any command");
+    // Each state answered with the command computed from it, the first one too.
+    assert_eq!(health.commands_zeroed_by_timeout, 0);
+    assert_eq!(health.command_lag.ticks[1], 10_000, "{:?}", health.command_lag);
 }
 
 fn trajectory(seed: Option<u64>) -> Vec<State> {

@@ -69,7 +69,7 @@ use proprio_bus::{motor_index, set_leg_pair, BehaviorStatus, Command, State, NUM
 use proprio_config::RobotConfig;
 use proprio_gait::{GaitConfig, Leg, Trot};
 use proprio_gateway::Limits;
-use proprio_lockstep::{Controller, Harness, TrotSchedule};
+use proprio_lockstep::{Answering, Controller, Harness, TrotSchedule};
 use proprio_model::motor::{clamp_pwm, pwm_limit};
 use proprio_model::{LegKinematics, LegParams, LegState, Vec2};
 use proprio_observer::config::ModelChoice;
@@ -128,8 +128,11 @@ pub fn run(args: &ExperimentArgs) -> anyhow::Result<()> {
     }
 }
 
-/// Ticks from the state a command was computed from to the board taking it in (harness order:
-/// the command computed from state k answers state frame k + 1 and is applied at tick k + 2).
+/// Ticks from the state a command was computed from to the board taking it in: the harness
+/// answers as a gateway without answer wait ([`Answering::Newest`]), so the command computed
+/// from state k answers state frame k + 1 and is applied at tick k + 2. Kept at the timing
+/// Table II was measured with (docs/results.md §Table II); the observers are handed the
+/// command the board takes in, so the lag drops out of what they compare either way.
 pub const COMMAND_LAG_TICKS: usize = 2;
 
 /// The paper's Table II, rad.
@@ -276,7 +279,8 @@ fn run_cycle(
         .with_context(|| format!("cannot load the scenario {}", scenario_file.display()))?;
     let controller = TrotPd::new(setup.trot, setup.params);
     let mut harness = Harness::new(&setup.robot, &scenario, None, setup.limits(), controller)
-        .context("cannot start the simulated board")?;
+        .context("cannot start the simulated board")?
+        .answering(Answering::Newest);
     let mut obs: Vec<Observer> = observers
         .iter()
         .map(|c| Observer::new(&setup.robot, c, &setup.gait))

@@ -11,6 +11,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 use proprio_config::RobotConfig;
 use proprio_gateway::config::GatewayConfig;
 use proprio_gateway::Limits;
+use proprio_lockstep::Answering;
 use proprio_survey::report::{figures, markdown};
 use proprio_survey::row::{self, Row};
 use proprio_survey::score::Outcome;
@@ -84,7 +85,7 @@ pub struct ConfigArgs {
     /// Observer settings.
     #[arg(long, default_value = "config/observer.toml")]
     pub observer_config: PathBuf,
-    /// Gateway settings (command timeout and PWM limits).
+    /// Gateway settings (command timeout, PWM limits, answer wait).
     #[arg(long, default_value = "config/gateway.toml")]
     pub gateway_config: PathBuf,
 }
@@ -95,6 +96,7 @@ impl ConfigArgs {
         let gateway: GatewayConfig = proprio_config::load(&self.gateway_config)?;
         Ok(Setup {
             limits: Limits::from_config(&gateway, &robot),
+            answering: Answering::for_wait_us(gateway.bus.answer_wait_us),
             gait: proprio_config::load(&self.gait)?,
             observer: proprio_config::load(&self.observer_config)?,
             robot,

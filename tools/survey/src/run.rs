@@ -11,7 +11,7 @@ use proprio_bus::Mode;
 use proprio_config::RobotConfig;
 use proprio_gait::GaitConfig;
 use proprio_gateway::Limits;
-use proprio_lockstep::{Harness, Runtime};
+use proprio_lockstep::{Answering, Harness, Runtime};
 use proprio_observer::ObserverConfig;
 use proprio_sim::StairsSpec;
 use proprio_terrain::Terrain;
@@ -30,6 +30,8 @@ pub struct Setup {
     pub gait: GaitConfig,
     pub observer: ObserverConfig,
     pub limits: Limits,
+    /// How the lockstep gateway answers (gateway.toml's `bus.answer_wait_us`).
+    pub answering: Answering,
 }
 
 /// A case was interrupted (Ctrl-C) before it finished: it has no row.
@@ -65,7 +67,8 @@ fn simulate(setup: &Setup, case: &Case, stop: &AtomicBool) -> Result<Option<Row>
     let runtime = Runtime::new(&setup.robot, &setup.observer, &setup.gait, Task::Climb)
         .map_err(|e| format!("cannot build the runtime: {e}"))?;
     let mut h = Harness::new(&setup.robot, &scenario, None, setup.limits, runtime)
-        .map_err(|e| format!("cannot build the lockstep harness: {e}"))?;
+        .map_err(|e| format!("cannot build the lockstep harness: {e}"))?
+        .answering(setup.answering);
     let ticks = (scenario.run.duration_s * 1000.0).round() as u64;
     let mut refused_at = None;
     for tick in 0..ticks {

@@ -83,8 +83,9 @@ pub struct FitSettings {
     /// Convergence: spread of the simplex's costs relative to the best.
     pub tol_f: f64,
     /// Ticks from the state a command was computed from to the tick the board's delay line
-    /// takes it in (2 in the runtime: the gateway answers state k+1 with it, the board applies
-    /// it at its next tick).
+    /// takes it in (1 in the runtime: the gateway answers state k with it, the board applies it
+    /// at its next tick; 2 when the gateway answers at once). A recording's measured lag
+    /// (its link health's `command_lag`) is used instead where there is one.
     pub link_lag_ticks: usize,
     /// Delay grid step of the linear stage, ms.
     pub linear_delay_step_ms: f64,

@@ -4,10 +4,13 @@
 //!
 //! **Which PWM.** A `Command` records the state it was computed from (`state_seq`). In the
 //! runtime the command computed from state k reaches the board's delay line at the tick of
-//! state k + 2: the gateway answers state k + 1 with it (the newest command on the bus), and
-//! the board applies what arrived at its next tick. So the input at the tick of state j is the
-//! command of state `j − link_lag_ticks` (default 2, [`DataOptions::link_lag_ticks`]) — and
-//! the delay a fit then finds is the board's own actuation delay, not the whole loop's. On its
+//! state k + 1: the gateway answers state k with it (it waits for it, `bus.answer_wait_us`),
+//! and the board applies what arrived at its next tick. Answering at once instead, with the
+//! newest command on the bus, the gateway sends it with state k + 1 and it arrives at k + 2.
+//! So the input at the tick of state j is the command of state `j − link_lag_ticks`
+//! ([`DataOptions::link_lag_ticks`]: the lag the recording's gateway measured, its link
+//! health's `command_lag`) — and the delay a fit then finds is the board's own actuation
+//! delay, not the whole loop's. On its
 //! way the gateway clamps the PWM to `min(max_pwm, I_max·R/V)` (R nominal, V of the newest
 //! state, j − 1) and the wire quantises it to 1/32767; a board that is not armed (status bit)
 //! applies zero. All three are replayed here, so the input is what the board really took in.
@@ -37,7 +40,8 @@ pub struct GatewayClamp {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct DataOptions {
     /// Ticks from the state a command was computed from to the tick the board's delay line
-    /// takes it in: 2 in the runtime (see the module docs).
+    /// takes it in: 1 in the runtime, 2 with a gateway that answers at once (see the module
+    /// docs).
     pub link_lag_ticks: usize,
     pub clamp: GatewayClamp,
 }

@@ -26,7 +26,8 @@ fn a_recorded_run_reads_back_into_the_same_dataset() {
     let run =
         run_in_harness(&robot, &scenario, RampPd::for_scenario(&robot, &gait, &scenario).unwrap())
             .unwrap();
-    let opts = DataOptions::runtime(&robot, 2);
+    // The harness answers each state with its own command: one tick of link lag.
+    let opts = DataOptions::runtime(&robot, 1);
     let direct = Dataset::from_bus(&run.states, &run.commands, &opts);
     assert_eq!(direct.samples(), 2000);
 
@@ -46,7 +47,7 @@ fn a_recorded_run_reads_back_into_the_same_dataset() {
     let commands: Vec<_> = back.commands.iter().map(|(_, c)| *c).collect();
     let read = Dataset::from_bus(&states, &commands, &opts);
     assert_eq!(read, direct);
-    // The first states have no command two ticks before them, but the board is not armed
+    // The first state has no command a tick before it, but the board is not armed
     // yet then, so their input is known: zero. Every tick has its input.
     assert_eq!(read.missing_commands, 0);
     assert!(read.segments[0].legs[0].pwm_in.iter().all(Option::is_some));

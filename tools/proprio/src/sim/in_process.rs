@@ -12,12 +12,12 @@ use crate::summary::{
 };
 use anyhow::Context;
 use proprio_behavior::app::{task_of, trace_change};
-use proprio_bus::{Command, DetectionKind, Mode, State};
+use proprio_bus::{Command, DetectionKind, LinkHealth, Mode, State};
 use proprio_config::RobotConfig;
 use proprio_gait::GaitConfig;
 use proprio_gateway::config::GatewayConfig;
 use proprio_gateway::Limits;
-use proprio_lockstep::{Controller, Harness, HostStalls, Runtime, Stalling};
+use proprio_lockstep::{Answering, Controller, Harness, HostStalls, Runtime, Stalling};
 use proprio_observer::ObserverConfig;
 use proprio_recording::{Overflow, Recorder, RecorderConfig};
 use proprio_rt::Histogram;
@@ -53,6 +53,10 @@ impl Controller for Timed {
         self.missed += u64::from(ns > DEADLINE_NS);
         c
     }
+
+    fn link_health(&mut self, health: &LinkHealth) {
+        self.inner.link_health(health);
+    }
 }
 
 /// Runs the plan in process; its summary.
@@ -72,7 +76,8 @@ pub(super) fn run_in_process(
     let timed = Timed { inner: runtime, compute: Histogram::new(), cycles: 0, missed: 0 };
     let controller = Stalling::new(timed, stalls, plan.seed);
     let mut h = Harness::new(&robot, &plan.scenario, Some(plan.seed), limits, controller)
-        .context("cannot build the lockstep harness")?;
+        .context("cannot build the lockstep harness")?
+        .answering(Answering::for_wait_us(gw.bus.answer_wait_us));
     let rec = Recorder::create(
         plan.out.join("recording.mcap"),
         RecorderConfig::with_overflow(Overflow::Block),
