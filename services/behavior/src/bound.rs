@@ -243,7 +243,7 @@ impl Bound {
             }
             let toe = blend(self.from[l], toe, t / tl.push);
             let impedance = self.stance(c.support_push);
-            return LegTarget { toe, gains, extend_pwm: 0.0, impedance };
+            return LegTarget { toe, gains, extend_pwm: 0.0, extend_force: 0.0, impedance };
         }
         if let Some(r) = self.recovery.filter(|r| r.leg == leg) {
             return self.recovery_target(&r, t, gains);
@@ -267,7 +267,7 @@ impl Bound {
                 return LegTarget { impedance: self.stance(0.0), ..LegTarget::at(land, gains) };
             }
         };
-        LegTarget { toe, gains, extend_pwm, impedance: None }
+        LegTarget { toe, gains, extend_pwm, extend_force: 0.0, impedance: None }
     }
 
     /// The stance spring-damper with `push` N of extra normal force.

@@ -1,6 +1,16 @@
 //! Leg-level control: a toe target in the level hip frame turned into motor-angle targets by
 //! the model's inverse kinematics and tracked with PD (paper eq. 5), plus open-loop extension
-//! PWM scaled to the supply (paper III.B, and its failure: bounds shrank as the battery sagged).
+//! PWM scaled to the supply (paper III.B, and its failure: bounds shrank as the battery sagged),
+//! or a toe force mapped to PWM through the leg Jacobian and the motor model.
+//!
+//! The force path, two pure functions that [`leg_pwm`] composes and that a test can drive a
+//! leg with directly:
+//! - [`impedance_force`]: the spring-damper law `F = K·(p_target − p) − D·ṗ + (0, −push)`
+//!   (level frame), the force the toe is to exert on what it stands on;
+//! - [`force_pwm`]: `τ = Jᵀ·F` (the static map of the five-bar's Jacobian, docs/model.md §PD
+//!   control) and eqs. 2–3 solved for PWM at the measured supply,
+//!   `PWM = (R·τ/Kt + Kt·θ̇)/(0.95·V)`: the back-EMF is put back and the supply measured, so the
+//!   force does not shrink as the battery sags or the motor speeds up.
 
 use proprio_model::motor::{pd, PdGains};
 use proprio_model::{
@@ -20,6 +30,9 @@ pub struct LegTarget {
     /// Open-loop extension PWM per motor at the nominal supply (positive pushes the toe away
     /// from the hip).
     pub extend_pwm: f64,
+    /// Extension force along the leg, N: the toe pushes this hard away from its hip (down and
+    /// back in a push-off) on top of the PD, through [`force_pwm`]. Unused with an impedance.
+    pub extend_force: f64,
     /// Stance by force instead of PD (see [`Impedance`]); `gains` and `extend_pwm` are then
     /// unused.
     pub impedance: Option<Impedance>,
@@ -45,8 +58,35 @@ pub struct Impedance {
 impl LegTarget {
     /// A target tracked in both directions, without open-loop PWM.
     pub fn at(toe: Vec2, gains: PdGains) -> Self {
-        Self { toe, gains, extend_pwm: 0.0, impedance: None }
+        Self { toe, gains, extend_pwm: 0.0, extend_force: 0.0, impedance: None }
     }
+}
+
+/// The impedance law, level frame: the force the toe is to exert on what it stands on, from
+/// the target `target`, the toe `p` and its velocity `v` (all level frame). The ground's
+/// force on the toe is its opposite once the leg is at rest.
+pub fn impedance_force(imp: &Impedance, target: Vec2, p: Vec2, v: Vec2) -> Vec2 {
+    Vec2::new(
+        imp.kx * (target.x - p.x) - imp.dx * v.x,
+        imp.kz * (target.y - p.y) - imp.dz * v.y - imp.push,
+    )
+}
+
+/// PWM that makes the toe of a leg at kinematics `k` and motor rates `dtheta` exert the force
+/// `f_level` (level frame, N) at body `pitch` and measured supply `supply_v` (V): `τ = Jᵀ·F`,
+/// then eqs. 2–3 solved for PWM, `τ = Kt·(0.95·V·PWM − Kt·θ̇)/R`. Not clamped (the caller
+/// clamps the sum); a supply below 1 V counts as 1 V, so that nothing divides by zero.
+pub fn force_pwm(
+    params: &LegParams,
+    k: &LegKinematics,
+    f_level: Vec2,
+    pitch: f64,
+    supply_v: f64,
+    dtheta: Vec2,
+) -> Vec2 {
+    let tau = k.jacobian().transpose() * level_to_leg(f_level, pitch);
+    let v_eff = 0.95 * supply_v.max(1.0);
+    tau.zip_map(&dtheta, |t, w| (t * params.r / params.kt + params.kt * w) / v_eff)
 }
 
 /// `p` with its length clamped into [`REACH`].
@@ -82,20 +122,22 @@ pub fn leg_pwm(
             let ff = target.extend_pwm * supply.scale;
             u[0] -= ff;
             u[1] += ff;
+            if target.extend_force != 0.0 {
+                // Along the leg as it stands (hip to toe), so that the force extends it.
+                let along = leg_to_level(k.toe, pitch);
+                let n = along.norm();
+                if n > 1e-9 {
+                    let f = along * (target.extend_force / n);
+                    u += force_pwm(params, &k, f, pitch, supply.measured, dtheta);
+                }
+            }
             u
         }
         Some(imp) => {
-            let j = k.jacobian();
             let p = leg_to_level(k.toe, pitch);
-            let v = leg_to_level(j * dtheta, pitch);
-            let f_level = Vec2::new(
-                imp.kx * (level.x - p.x) - imp.dx * v.x,
-                imp.kz * (level.y - p.y) - imp.dz * v.y - imp.push,
-            );
-            let tau = j.transpose() * level_to_leg(f_level, pitch);
-            // Eqs. 2–3 solved for PWM: τ = Kt·(0.95·V·PWM − Kt·θ̇)/R.
-            let v_eff = 0.95 * supply.measured.max(1.0);
-            tau.zip_map(&dtheta, |t, w| (t * params.r / params.kt + params.kt * w) / v_eff)
+            let v = leg_to_level(k.jacobian() * dtheta, pitch);
+            let f = impedance_force(imp, level, p, v);
+            force_pwm(params, &k, f, pitch, supply.measured, dtheta)
         }
     };
     (u.map(|x| x.clamp(-1.0, 1.0)), theta_d, level)
