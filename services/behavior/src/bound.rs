@@ -3,9 +3,12 @@
 //!
 //! Timeline, from the bound's start (each span a [`BoundConfig`] time):
 //! gather → push → retract → swing → extend (touchdown expected at its end) → settle.
-//! The bounding pair pushes off with PD and open-loop extension PWM, retracts to about the
-//! minimum length, swings forward in the air and extends onto the next tread; the supporting
-//! pair holds under its hips with open-loop extension PWM for normal force. The expected
+//! The bounding pair pushes off with PD towards the stroke's end plus a force along the leg
+//! (`push_force`, N, through `τ = Jᵀ·F` and the motor model at the measured supply:
+//! [`crate::legs::force_pwm`]) and any open-loop extension PWM (`push_pwm`, feed-forward),
+//! retracts to about the minimum length, swings forward in the air and extends onto the next
+//! tread; the supporting pair holds under its hips by force (the stance [`Impedance`] with
+//! `support_push` N of normal force). The expected
 //! flight of the bounding legs is from the end of the push to the end of the extension.
 //!
 //! An obstacle reported for a swinging leg ([`Bound::obstacle`]) replaces the rest of that
@@ -251,9 +254,13 @@ impl Bound {
         let retracted = Vec2::new(c.start_x, -c.retract_length);
         let swing = Vec2::new(c.swing_x, -c.swing_depth);
         let land = Vec2::new(c.land_x, -c.land_depth);
+        let mut extend_force = 0.0;
         let (toe, extend_pwm) = match tl.phase(t) {
             BoundPhase::Gather => (blend(self.from[l], start, t / tl.push), 0.0),
-            BoundPhase::Push => (Vec2::new(c.start_x, -c.push_length), c.push_pwm),
+            BoundPhase::Push => {
+                extend_force = c.push_force;
+                (Vec2::new(c.start_x, -c.push_length), c.push_pwm)
+            }
             BoundPhase::Retract => (retracted, 0.0),
             BoundPhase::Swing => {
                 (blend(retracted, swing, (t - tl.swing) / (tl.extend - tl.swing)), 0.0)
@@ -267,7 +274,7 @@ impl Bound {
                 return LegTarget { impedance: self.stance(0.0), ..LegTarget::at(land, gains) };
             }
         };
-        LegTarget { toe, gains, extend_pwm, extend_force: 0.0, impedance: None }
+        LegTarget { toe, gains, extend_pwm, extend_force, impedance: None }
     }
 
     /// The stance spring-damper with `push` N of extra normal force.

@@ -161,6 +161,50 @@ pub fn blend(a: Vec2, b: Vec2, s: f64) -> Vec2 {
 mod tests {
     use super::*;
 
+    fn params() -> LegParams {
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../config/robot.toml");
+        proprio_config::load::<proprio_config::RobotConfig>(path).unwrap().leg_params()
+    }
+
+    /// The force along the leg that 0.25 PWM of open-loop extension makes at stall, 16 V, toes
+    /// under the hip at `depth`: what `push_force` replaces (config/gait.toml).
+    fn open_loop_push_force(p: &LegParams, depth: f64) -> f64 {
+        let theta = inverse_kinematics(p, Vec2::new(0.0, -depth)).unwrap();
+        let k = LegKinematics::new(p, theta);
+        let along = k.toe / k.toe.norm();
+        // PWM per N of force along the leg, on the extending motor θ1.
+        let per_newton = force_pwm(p, &k, along, 0.0, 16.0, Vec2::zeros())[1];
+        0.25 / per_newton
+    }
+
+    #[test]
+    fn the_open_loop_push_is_37_to_56_newtons_along_the_leg() {
+        let p = params();
+        let f: Vec<f64> =
+            [0.20, 0.24, 0.27, 0.28].iter().map(|&d| open_loop_push_force(&p, d)).collect();
+        eprintln!("0.25 PWM at stall along the leg at 0.20 / 0.24 / 0.27 / 0.28 m: {f:?} N");
+        assert!(f.windows(2).all(|w| w[1] > w[0]), "stiffer towards the straight leg: {f:?}");
+        // Measured: 36.6 / 37.6 / 47.1 / 55.7 N.
+        assert!(f[0] > 33.0 && f[3] < 60.0, "{f:?}");
+    }
+
+    #[test]
+    fn a_force_along_the_leg_extends_it_and_does_not_shrink_with_the_supply() {
+        let p = params();
+        let theta = inverse_kinematics(&p, Vec2::new(0.0, -0.24)).unwrap();
+        let k = LegKinematics::new(&p, theta);
+        let f = Vec2::new(0.0, -40.0);
+        let at = |v: f64| force_pwm(&p, &k, f, 0.0, v, Vec2::zeros());
+        let (u16, u14) = (at(16.0), at(14.0));
+        // Extension is θ0 down, θ1 up, symmetric under the hip.
+        assert!(u16[0] < 0.0 && u16[1] > 0.0 && (u16[0] + u16[1]).abs() < 1e-9, "{u16:?}");
+        // The same torque from the lower supply: PWM·V is constant.
+        assert!((u14[1] * 14.0 - u16[1] * 16.0).abs() < 1e-12);
+        // Back-EMF put back: an extending motor needs more PWM for the same force.
+        let moving = force_pwm(&p, &k, f, 0.0, 16.0, Vec2::new(-5.0, 5.0));
+        assert!(moving[1] > u16[1] && moving[0] < u16[0], "{moving:?}");
+    }
+
     #[test]
     fn reach_is_clamped() {
         assert!((within_reach(Vec2::new(0.0, -0.5)).norm() - REACH.1).abs() < 1e-12);

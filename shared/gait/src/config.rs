@@ -284,6 +284,7 @@ impl BoundConfig {
             c.within(&key(name), m, -0.2, 0.2);
         }
         c.within(&key("push_pwm"), self.push_pwm, 0.0, 1.0);
+        c.within(&key("push_force"), self.push_force, 0.0, 200.0);
         c.within(&key("push_rise_gain"), self.push_rise_gain, 0.0, 2.0);
         c.within(&key("push_rise_from"), self.push_rise_from, 0.0, 0.5);
         c.within(&key("push_length_max"), self.push_length_max, self.push_length, REACH.1);
@@ -384,11 +385,15 @@ pub struct BoundConfig {
     /// Start posture of the bounding pair's toes (x ahead of the hip, depth below it).
     pub start_x: f64,
     pub start_depth: f64,
-    /// Push off: the bounding legs extend to `push_length` with PD plus `push_pwm` open-loop
-    /// extension PWM per motor.
+    /// Push off: the bounding legs extend to `push_length` with PD, plus `push_force` N along
+    /// the leg (hip to toe: down, and back once the toe is behind the hip) mapped to PWM by
+    /// `τ = Jᵀ·F` and the motor model at the measured supply, plus `push_pwm` open-loop
+    /// extension PWM per motor (scaled by nominal over measured supply): the paper's push, kept
+    /// as a feed-forward term.
     pub push_ms: f64,
     pub push_length: f64,
     pub push_pwm: f64,
+    pub push_force: f64,
     /// A taller step needs a longer stroke: for each m of the felt rise of the step the pair
     /// climbs (else of the last step felt) above `push_rise_from`, `push_rise_gain` m more
     /// stroke, at most `push_length_max` (0: the stroke is `push_length` whatever the rise).
