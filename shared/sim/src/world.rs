@@ -23,10 +23,10 @@
 //!
 //! The legs' hip frames move with the body. The translational part of that is exact here: the
 //! hip's acceleration `a_hip` acts on every link like gravity, so each leg is given the
-//! effective gravity `g_b = Rᵀ·((0, −g) − a_hip)` through the model's `g` and pitch (its
-//! magnitude and direction), using the body's acceleration of this substep. The rotational
-//! terms (the body's angular acceleration and rate acting on the links' inertia about the
-//! hip, about 0.006 kg·m²) are left out; they matter only in violent pitching and the legs'
+//! effective gravity `g_b = Rᵀ·((0, −g) − a_hip)` in its leg frame (the model's [`step_in`]
+//! takes it as a vector), using the body's acceleration of this substep. The rotational terms
+//! (the body's angular acceleration and rate acting on the links' inertia about the hip, about
+//! 0.006 kg·m²) are left out; they matter only in violent pitching and the legs'
 //! reaction on the body is left out anyway (see [`crate::body`]).
 //!
 //! No allocation after [`World::new`], no I/O, no clock: the same scenario and seed give the
@@ -43,8 +43,8 @@ use proprio_config::{Check, ConfigError, RobotConfig, Validate};
 use proprio_model::dynamics::mass_matrix;
 use proprio_model::motor::clamp_pwm;
 use proprio_model::{
-    inverse_kinematics, step_from, Actuation, DelayError, DelayLine, Drive, Integrator,
-    LegKinematics, LegParams, LegState, Mat2, ModelKind, Vec2,
+    gravity_in_leg_frame, inverse_kinematics, step_in, Actuation, DelayError, DelayLine, Drive,
+    Integrator, LegKinematics, LegParams, LegState, Mat2, ModelKind, Vec2,
 };
 use std::path::Path;
 
@@ -388,24 +388,26 @@ impl World {
         };
         let omega = self.body.pitch_rate;
         for leg in 0..4 {
-            let (g_leg, pitch_leg) = if free {
+            // The effective gravity in the leg frame, handed to the model as it is: not as a
+            // magnitude and a pitch (a square root and an `atan2` here, and a sine and cosine
+            // in the model to turn them back into this vector, for every leg and substep).
+            let gb = if free {
                 let r_hip = rot * self.body_model.hip(leg);
                 let a_hip = accel + alpha * Vec2::new(-r_hip.y, r_hip.x) - omega * omega * r_hip;
-                let g_eff = rot.transpose() * (Vec2::new(0.0, -self.g) - a_hip);
-                // gravity_in_leg_frame(|g|, p) = (−|g|·sin p, −|g|·cos p) = g_eff.
-                (g_eff.norm(), (-g_eff.x).atan2(-g_eff.y))
+                rot.transpose() * (Vec2::new(0.0, -self.g) - a_hip)
             } else {
-                (self.g, self.body.pitch)
+                gravity_in_leg_frame(self.g, self.body.pitch)
             };
-            let p = LegParams { g: g_leg, ..self.params };
             let drive = Drive {
                 actuation: Actuation::Pwm { pwm: applied[leg], voltage },
                 toe_force: rot.transpose() * toe_f[leg],
-                pitch: pitch_leg,
+                // Not used by `step_in`, which takes `gb`.
+                pitch: self.body.pitch,
             };
             let s = self.legs[leg];
+            let (p, dt) = (&self.params, self.dt);
             self.legs[leg] =
-                step_from(&p, ModelKind::Full, Integrator::Rk4, &kin[leg], &s, &drive, self.dt);
+                step_in(p, ModelKind::Full, Integrator::Rk4, &kin[leg], &s, &drive, gb, dt);
         }
         if free {
             self.body_model.step(&mut self.body, net_f, net_m, self.g, self.dt);
