@@ -245,8 +245,12 @@ pub fn forward_dynamics_reduced_in(
 #[inline]
 pub fn solve_spd(m: &Mat2, b: Vec2) -> Vec2 {
     let det = m[(0, 0)] * m[(1, 1)] - m[(0, 1)] * m[(1, 0)];
+    // A product by `1/det`, not two divisions: `M` is ready before `b` in a model evaluation,
+    // so the one division runs while `b` is still being computed instead of after it, off the
+    // evaluation's latency chain (docs/results.md §The fourth round).
+    let inv_det = 1.0 / det;
     Vec2::new(
-        (m[(1, 1)] * b[0] - m[(0, 1)] * b[1]) / det,
-        (m[(0, 0)] * b[1] - m[(1, 0)] * b[0]) / det,
+        (m[(1, 1)] * b[0] - m[(0, 1)] * b[1]) * inv_det,
+        (m[(0, 0)] * b[1] - m[(1, 0)] * b[0]) * inv_det,
     )
 }
