@@ -158,20 +158,27 @@ pub fn step_in(
     gb: Vec2,
     dt: f64,
 ) -> LegState {
+    let own;
+    let k = if k.theta == s.theta {
+        k
+    } else {
+        own = LegKinematics::new(p, s.theta);
+        &own
+    };
     let (s, first) = begin(p, model, k, s, drive, gb);
     let next = match integrator {
         Integrator::SemiImplicitEuler => {
             let dtheta = s.dtheta + first.ddtheta * dt;
             LegState::new(s.theta + dtheta * dt, dtheta)
         }
-        Integrator::Rk4 => rk4(p, model, &s, drive, dt, gb, first.ddtheta),
+        Integrator::Rk4 => rk4(p, model, k, &s, drive, dt, gb, first.ddtheta),
     };
     end(p, model, &s, &first, next)
 }
 
-/// The start of a step: the first evaluation, at kinematics `k` if they are those at
-/// `s.theta`; a held motor creeping below the stick threshold is held at exactly zero, and the
-/// evaluation repeated. Returns the state the step starts from and its evaluation.
+/// The start of a step: the first evaluation, at kinematics `k` (those at `s.theta`); a held
+/// motor creeping below the stick threshold is held at exactly zero, and the evaluation
+/// repeated. Returns the state the step starts from and its evaluation.
 #[inline(always)]
 fn begin(
     p: &LegParams,
@@ -181,13 +188,6 @@ fn begin(
     drive: &Drive,
     gb: Vec2,
 ) -> (LegState, Accel) {
-    let own;
-    let k = if k.theta == s.theta {
-        k
-    } else {
-        own = LegKinematics::new(p, s.theta);
-        &own
-    };
     let mut first = acceleration_in(p, model, k, s, drive, gb);
     let mut start = *s;
     let s = &mut start;
@@ -237,9 +237,12 @@ fn stop_motors(p: &LegParams, k: Option<&LegKinematics>, s: &mut LegState, stop:
     }
 }
 
+/// RK4 from `s`, whose kinematics are `k` and acceleration `a1`.
+#[allow(clippy::too_many_arguments)]
 fn rk4(
     p: &LegParams,
     model: ModelKind,
+    k: &LegKinematics,
     s: &LegState,
     drive: &Drive,
     dt: f64,
@@ -247,15 +250,16 @@ fn rk4(
     a1: Vec2,
 ) -> LegState {
     let (q1, v1) = (s.dtheta, a1);
-    let (q2, v2) = rk4_stage(p, model, drive, gb, s, a1, 0.5 * dt, q1, v1);
-    let (q3, v3) = rk4_stage(p, model, drive, gb, s, a1, 0.5 * dt, q2, v2);
-    let (q4, v4) = rk4_stage(p, model, drive, gb, s, a1, dt, q3, v3);
+    let (q2, v2) = rk4_stage(p, model, drive, gb, k, s, a1, 0.5 * dt, q1, v1);
+    let (q3, v3) = rk4_stage(p, model, drive, gb, k, s, a1, 0.5 * dt, q2, v2);
+    let (q4, v4) = rk4_stage(p, model, drive, gb, k, s, a1, dt, q3, v3);
     rk4_sum(s, dt, &[q1, q2, q3, q4], &[v1, v2, v3, v4])
 }
 
-/// One RK4 stage from the step's start `s` (whose acceleration is `a1`) with the previous
-/// stage's rate `q` and acceleration `v`, `h` = dt/2 or dt: the state
-/// `(θ + h·q, θ̇ + h·v)` and its acceleration.
+/// One RK4 stage from the step's start `s` (whose kinematics are `k0` and acceleration `a1`)
+/// with the previous stage's rate `q` and acceleration `v`, `h` = dt/2 or dt: the state
+/// `(θ + h·q, θ̇ + h·v)` and its acceleration. The stage's kinematics are `k0` turned through
+/// the stage's small change of angle ([`LegKinematics::near`]).
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 fn rk4_stage(
@@ -263,6 +267,7 @@ fn rk4_stage(
     model: ModelKind,
     drive: &Drive,
     gb: Vec2,
+    k0: &LegKinematics,
     s: &LegState,
     a1: Vec2,
     h: f64,
@@ -278,7 +283,7 @@ fn rk4_stage(
     let a = if same(th, s.theta) && same(dth, s.dtheta) {
         a1
     } else {
-        let k = LegKinematics::new(p, th);
+        let k = LegKinematics::near(p, th, k0);
         acceleration_in(p, model, &k, &LegState::new(th, dth), drive, gb).ddtheta
     };
     (dth, a)

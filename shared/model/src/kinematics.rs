@@ -67,6 +67,9 @@ pub struct LegKinematics {
     pub w_phi: Vec2,
     /// Gradients `∂β_i/∂θ` (as 2-vectors over j).
     pub dbeta: [Vec2; 2],
+    /// `sin ψ` and `cos ψ`, kept for [`LegKinematics::near`].
+    pub sin_psi: f64,
+    pub cos_psi: f64,
 }
 
 /// Second derivatives of the geometry, needed only for `∂M/∂θ` (the Coriolis matrix): kept
@@ -131,10 +134,42 @@ impl LegKinematics {
     // registers (it is most of a model evaluation, which the simulation makes 240 of per ms).
     #[inline(always)]
     pub fn new(p: &LegParams, theta: Vec2) -> Self {
-        let (l1, l2) = (p.l1, p.l2);
         let phi = 0.5 * (theta[0] + theta[1]);
         let psi = 0.5 * (theta[0] - theta[1]);
-        let (sp, cp) = psi.sin_cos();
+        Self::with_trig(p, theta, phi, psi, psi.sin_cos(), phi.sin_cos())
+    }
+
+    /// [`new`](Self::new) at `theta` close to `base.theta` (an RK4 stage beside its step's
+    /// start): the sines and cosines of `φ` and `ψ` by turning `base`'s through the small
+    /// differences, `sin(a + d) = sin a + (sin a·(cos d − 1) + cos a·sin d)`, with `sin d` and
+    /// `cos d − 1` from their Taylor series to `d⁷` and `d⁸`. That is within 1e-17 of the
+    /// series' value for `|d| < 0.05` rad, and a chain of about a dozen products and sums
+    /// instead of the C library's `sincos`, which was most of the latency of an evaluation
+    /// (docs/results.md §The fourth round). Farther from `base`, the library's.
+    #[inline(always)]
+    pub fn near(p: &LegParams, theta: Vec2, base: &LegKinematics) -> Self {
+        let phi = 0.5 * (theta[0] + theta[1]);
+        let psi = 0.5 * (theta[0] - theta[1]);
+        let (dphi, dpsi) = (phi - base.phi, psi - base.psi);
+        let (sc_psi, sc_phi) = if dphi.abs() < NEAR && dpsi.abs() < NEAR {
+            (turn(base.sin_psi, base.cos_psi, dpsi), turn(base.u_phi.x, base.w_phi.x, dphi))
+        } else {
+            (psi.sin_cos(), phi.sin_cos())
+        };
+        Self::with_trig(p, theta, phi, psi, sc_psi, sc_phi)
+    }
+
+    /// The geometry at `theta` from `φ`, `ψ` and their sines and cosines.
+    #[inline(always)]
+    fn with_trig(
+        p: &LegParams,
+        theta: Vec2,
+        phi: f64,
+        psi: f64,
+        (sp, cp): (f64, f64),
+        (sf, cf): (f64, f64),
+    ) -> Self {
+        let (l1, l2) = (p.l1, p.l2);
         let s = (l2 * l2 - l1 * l1 * sp * sp).sqrt();
         let inv_s = 1.0 / s;
         let r = l1 * cp + s;
@@ -142,7 +177,6 @@ impl LegKinematics {
         let cos2 = cp * cp - sp * sp;
         let ddr = -l1 * cp - l1 * l1 * inv_s * (cos2 + l1 * l1 * sp * sp * cp * cp * inv_s * inv_s);
 
-        let (sf, cf) = phi.sin_cos();
         let (uf, wf) = (Vec2::new(sf, -cf), Vec2::new(cf, sf));
         let toe = r * uf;
         // θ0 = φ + ψ and θ1 = φ − ψ: their sines and cosines by the angle sums, not two more
@@ -188,6 +222,8 @@ impl LegKinematics {
             u_phi: uf,
             w_phi: wf,
             dbeta,
+            sin_psi: sp,
+            cos_psi: cp,
         }
     }
 
@@ -225,6 +261,22 @@ impl LegKinematics {
     pub fn lower_com(&self, i: usize) -> Vec2 {
         0.5 * (self.knee[i] + self.toe)
     }
+}
+
+/// Largest angle [`LegKinematics::near`] turns through, rad: an RK4 stage moves `φ` and `ψ` by
+/// half a step or a step at their rates (0.1 ms in the world, 1 ms in the online observer).
+const NEAR: f64 = 0.05;
+
+/// `(sin(a + d), cos(a + d))` from `s = sin a`, `c = cos a` and a small `d` (`|d| < NEAR`).
+#[inline(always)]
+fn turn(s: f64, c: f64, d: f64) -> (f64, f64) {
+    let z = d * d;
+    let z2 = z * z;
+    // Estrin's grouping, not Horner's: the same terms in fewer dependent steps. The first
+    // terms left out, d⁹/9! and d¹⁰/10!, are below 6e-18 for |d| < 0.05.
+    let sin_d = d + d * z * ((-1.0 / 6.0 + z * (1.0 / 120.0)) + z2 * (-1.0 / 5040.0));
+    let cos_d_1 = z * ((-0.5 + z * (1.0 / 24.0)) + z2 * (-1.0 / 720.0 + z * (1.0 / 40320.0)));
+    (s + (s * cos_d_1 + c * sin_d), c + (c * cos_d_1 - s * sin_d))
 }
 
 /// A toe point outside the leg's reach.

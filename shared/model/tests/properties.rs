@@ -67,6 +67,29 @@ proptest! {
         prop_assert!((got - want).norm() <= 1e-12 * want.norm().max(1e-9), "{got} vs {want}");
     }
 
+    /// The RK4 stages' kinematics, turned from the step's start, are the kinematics at the
+    /// stage's angles to within rounding, near the start (the Taylor series) and far from it
+    /// (the library's `sin_cos`).
+    #[test]
+    fn kinematics_near_a_base_are_the_kinematics_there(
+        th in leg_angles(),
+        d in (-0.12f64..0.12, -0.12f64..0.12).prop_map(|(a, b)| Vec2::new(a, b)),
+    ) {
+        let p = LegParams::TABLE_I;
+        let base = LegKinematics::new(&p, th);
+        let (got, want) = (LegKinematics::near(&p, th + d, &base), LegKinematics::new(&p, th + d));
+        for (g, w) in [
+            (got.sin_psi, want.sin_psi),
+            (got.cos_psi, want.cos_psi),
+            (got.u_phi.x, want.u_phi.x),
+            (got.w_phi.x, want.w_phi.x),
+        ] {
+            prop_assert!((g - w).abs() <= 4.5e-16, "{g} vs {w} at {th} + {d}");
+        }
+        prop_assert!((got.toe - want.toe).norm() <= 1e-15);
+        prop_assert!((got.dbeta[0] - want.dbeta[0]).norm() <= 1e-12 * want.dbeta[0].norm().max(1.0));
+    }
+
     #[test]
     fn inverse_kinematics_inverts_forward_kinematics(th in leg_angles()) {
         let p = LegParams::TABLE_I;
