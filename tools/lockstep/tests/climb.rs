@@ -173,9 +173,10 @@ fn the_brick_is_an_obstacle_on_the_right_leg_that_hit_it_and_the_robot_recovers(
 #[test]
 fn the_brick_scenario_is_climbed_from_several_seeds() {
     // Before the recovery backed off the brick's face (`climb.recover.back_off`) one seed of
-    // 40 climbed it; with it, 15 of seeds 1–40 answered at once (lag 2) and 11 same-cycle
-    // (lag 1, the shipped gateway's), 5 of seeds 1–20 (docs/results.md). As `proprio sim
-    // --in-process` runs it: the shipped gateway.toml's timeout and answer wait.
+    // 40 climbed it; with it, 15 of seeds 1–40 answered at once (lag 2), 11 same-cycle (lag 1,
+    // the shipped gateway's), and 13 (6 of seeds 1–20) after the fourth speed round's rounding
+    // (docs/results.md). As `proprio sim --in-process` runs it: the shipped gateway.toml's
+    // timeout and answer wait.
     let obstacle = scenario("stairs-obstacle");
     let robot = robot();
     let observer = proprio_config::load(config("observer.toml")).unwrap();
