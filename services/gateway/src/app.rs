@@ -8,7 +8,7 @@
 //!    speaking another protocol version ends the gateway with an error saying so;
 //! 4. serve: every state frame is published on `<prefix>/state` and answered with one command
 //!    frame, once the command computed from it came or the wait ran out (`bus.answer_wait_us`,
-//!    500 µs as shipped, or `--answer-wait-us`; at 0 at once, with the newest command); link health,
+//!    700 µs as shipped, or `--answer-wait-us`; at 0 at once, with the newest command); link health,
 //!    with the lag of the answers in board ticks (`command_lag`), goes out every
 //!    `health_period_ms`. A board silent for `silence_timeout_ms` is named in a warning and
 //!    asked for its hello again (step 3);
@@ -70,7 +70,7 @@ pub struct GatewayArgs {
     /// and answer the state with that command (else, after the wait, with the newest one).
     /// 0: answer at once with the newest command, which then acts one state later
     /// (docs/design.md §Processes) and the gateway never waits on a command source. Overrides
-    /// bus.answer_wait_us (500 in the shipped gateway.toml), and has its range, 0 to 900.
+    /// bus.answer_wait_us (700 in the shipped gateway.toml), and has its range, 0 to 900.
     #[arg(long)]
     pub answer_wait_us: Option<f64>,
     /// Real-time setup of this process: --cpu N, --lock-memory.

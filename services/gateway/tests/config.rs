@@ -28,8 +28,8 @@ fn with_answer_wait(value: &str) -> Result<GatewayConfig, ConfigError> {
 fn the_shipped_file_loads_and_waits_for_each_states_own_command() {
     let (path, text) = shipped();
     let cfg: GatewayConfig = proprio_config::parse(&path, &text).unwrap();
-    // Same-cycle answers by default (issue 14): 500 µs, the wait measured to give ≥ 99.9 %.
-    assert_eq!(cfg.bus.answer_wait_us, 500.0);
+    // Same-cycle answers by default (issue 14): 700 µs, the wait measured to give ≥ 99.9 %.
+    assert_eq!(cfg.bus.answer_wait_us, 700.0);
 }
 
 #[test]
