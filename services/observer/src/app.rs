@@ -11,8 +11,8 @@
 //!    went with it, run the observer, publish its [`Residuals`] on `residuals`;
 //! 3. every detection is traced at debug level, stair and obstacle detections at info;
 //! 4. every link-health reading of the gateway (`link` topic, 10 Hz) goes to the
-//!    [`LinkLagEstimate`]; when the lag most answers had is another one, the observer takes it
-//!    ([`Observer::set_link_lag`]) and says so at info;
+//!    observer ([`Observer::link_health`]); when the lag most answers had is another one, it
+//!    takes it and this says so at info;
 //! 5. on SIGINT/SIGTERM (or `--seconds`), write the report (`--report`).
 //!
 //! Which command and status go with a state, and the zero PWM of a board whose motors are off,
@@ -30,7 +30,7 @@
 
 use crate::pairing::{CommandMatch, Lookup, Pairing, StatusMatch};
 use crate::report::{DetectionEntry, ObserverReport};
-use crate::{LinkLagEstimate, Observer, ObserverConfig, SAMPLE_PERIOD_S};
+use crate::{Observer, ObserverConfig, SAMPLE_PERIOD_S};
 use anyhow::Context;
 use proprio_bus::status::{self, ChildStatus};
 use proprio_bus::{
@@ -156,7 +156,6 @@ pub fn run(args: &ObserverArgs) -> anyhow::Result<()> {
         ports: &ports,
         wait: Duration::from_micros(args.command_wait_us),
         pairing: Pairing::new(),
-        link_lag: LinkLagEstimate::new(),
         last_seq: None,
         n: Counters::default(),
         compute: Histogram::new(),
@@ -197,7 +196,6 @@ struct Loop<'a> {
     ports: &'a Ports,
     wait: Duration,
     pairing: Pairing,
-    link_lag: LinkLagEstimate,
     last_seq: Option<u64>,
     n: Counters,
     compute: Histogram,
@@ -273,18 +271,21 @@ impl Loop<'_> {
     /// The gateway's link-health readings since the last call, into the lag estimate; a lag
     /// measured anew is taken (see the module docs).
     fn follow_link_lag(&mut self) -> anyhow::Result<()> {
-        let (estimate, mut measured) = (&mut self.link_lag, None);
-        self.ports.link.drain(|h| measured = estimate.update(&h).or(measured))?;
-        let Some(ticks) = measured else { return Ok(()) };
-        let before = self.observer.link_lag_ticks();
-        match self.observer.set_link_lag(ticks) {
-            Ok(true) => {
-                self.n.link_lag_changes += 1;
-                info!(link_lag_ticks = ticks, before, "link lag measured: the observer follows it");
+        let (observer, n) = (&mut *self.observer, &mut self.n);
+        self.ports.link.drain(|h| {
+            let before = observer.link_lag_ticks();
+            match observer.link_health(&h) {
+                Ok(Some(ticks)) => {
+                    n.link_lag_changes += 1;
+                    info!(
+                        link_lag_ticks = ticks,
+                        before, "link lag measured: the observer follows it"
+                    );
+                }
+                Ok(None) => {}
+                Err(e) => warn!("cannot take the measured link lag: {e}"),
             }
-            Ok(false) => {}
-            Err(e) => warn!(link_lag_ticks = ticks, "cannot take the measured link lag: {e}"),
-        }
+        })?;
         Ok(())
     }
 

@@ -61,7 +61,7 @@ pub use report::ObserverReport;
 
 use detect::DetectInputs;
 use offline::MAX_DELAY_STEPS;
-use proprio_bus::{leg_pair, set_leg_pair, BehaviorStatus, GaitId, Residuals, State};
+use proprio_bus::{leg_pair, set_leg_pair, BehaviorStatus, GaitId, LinkHealth, Residuals, State};
 use proprio_config::RobotConfig;
 use proprio_gait::{GaitConfig, GaitError, Gaits, TrotKind};
 use proprio_model::motor::{clamp_pwm, pwm_limit};
@@ -92,6 +92,7 @@ pub struct Observer {
     /// robot.toml's actuation delay, s, and the link's lag in use, ticks.
     actuation_delay_s: f64,
     link_lag_ticks: u32,
+    link_lag: LinkLagEstimate,
     delays: [DelayLine<MAX_DELAY_STEPS>; 4],
     online: OnlineObserver,
     momentum: MomentumObserver,
@@ -149,6 +150,7 @@ impl Observer {
             voltage,
             actuation_delay_s: robot.delay_s(),
             link_lag_ticks: config.online.link_lag_ticks,
+            link_lag: LinkLagEstimate::new(),
             delays: [delay; 4],
             online,
             momentum,
@@ -247,6 +249,17 @@ impl Observer {
         self.offline.set_delay(delay_s);
         self.link_lag_ticks = ticks;
         Ok(true)
+    }
+
+    /// One link-health reading of the gateway (the process's `link` topic, the lockstep
+    /// harness's gateway core): when the lag most of its answers had is a new one
+    /// ([`LinkLagEstimate`]), the observer takes it ([`set_link_lag`](Self::set_link_lag)).
+    /// Returns the lag taken, if one was.
+    pub fn link_health(&mut self, health: &LinkHealth) -> Result<Option<u32>, ObserverError> {
+        match self.link_lag.update(health) {
+            Some(ticks) => Ok(self.set_link_lag(ticks)?.then_some(ticks)),
+            None => Ok(None),
+        }
     }
 
     /// The link's lag in use, ticks: observer.toml's until [`set_link_lag`](Self::set_link_lag).

@@ -15,7 +15,7 @@ use proprio_bus::{
 };
 use proprio_config::RobotConfig;
 use proprio_gait::GaitConfig;
-use proprio_observer::{LinkLagEstimate, Observer, ObserverConfig, ObserverError, Pairing};
+use proprio_observer::{Observer, ObserverConfig, ObserverError, Pairing};
 
 /// Detections and mode changes [`Runtime`] makes room for at construction.
 pub const EVENTS_RESERVED: usize = 4096;
@@ -41,7 +41,6 @@ pub struct Runtime {
     changes: Vec<ModeChange>,
     published: u64,
     terrain: TerrainEstimate,
-    link_lag: LinkLagEstimate,
 }
 
 impl Runtime {
@@ -61,7 +60,6 @@ impl Runtime {
             changes: Vec::with_capacity(EVENTS_RESERVED),
             published: 0,
             terrain: TerrainEstimate::default(),
-            link_lag: LinkLagEstimate::new(),
         })
     }
 
@@ -121,10 +119,8 @@ impl Controller for Runtime {
     }
 
     fn link_health(&mut self, health: &LinkHealth) {
-        if let Some(ticks) = self.link_lag.update(health) {
-            // The estimate's lags (1–7 ticks) on robot.toml's delay (≤ 50 ms) fit the observer's
-            // delay lines; were one not to, the observer would keep its lag.
-            let _ = self.observer.set_link_lag(ticks);
-        }
+        // The estimate's lags (1–7 ticks) on robot.toml's delay (≤ 50 ms) fit the observer's
+        // delay lines; were one not to, the observer would keep its lag.
+        let _ = self.observer.link_health(health);
     }
 }

@@ -31,7 +31,7 @@ use proprio_config::RobotConfig;
 use proprio_gait::{GaitConfig, GaitError, Leg, Trot, TrotKind};
 use proprio_model::motor::pd;
 use proprio_model::{LegParams, Vec2};
-use proprio_observer::{LinkLagEstimate, Observer, ObserverConfig, ObserverError, Pairing};
+use proprio_observer::{Observer, ObserverConfig, ObserverError, Pairing};
 use proprio_sim::Scenario;
 use proprio_wire::Status;
 
@@ -207,7 +207,6 @@ pub struct ScheduledTrot {
     detections: Vec<Detection>,
     published: u64,
     steps: u64,
-    link_lag: LinkLagEstimate,
 }
 
 impl ScheduledTrot {
@@ -236,7 +235,6 @@ impl ScheduledTrot {
             detections: Vec::with_capacity(DETECTIONS_RESERVED),
             published: 0,
             steps: 0,
-            link_lag: LinkLagEstimate::new(),
         }
     }
 
@@ -300,11 +298,9 @@ impl Controller for ScheduledTrot {
     }
 
     fn link_health(&mut self, health: &LinkHealth) {
-        if let Some(ticks) = self.link_lag.update(health) {
-            // 1–7 ticks on robot.toml's delay (≤ 50 ms) fit the delay lines; were one not to,
-            // the observer would keep its lag.
-            let _ = self.observer.set_link_lag(ticks);
-        }
+        // The estimate's lags (1–7 ticks) on robot.toml's delay (≤ 50 ms) fit the observer's
+        // delay lines; were one not to, the observer would keep its lag.
+        let _ = self.observer.link_health(health);
     }
 }
 
