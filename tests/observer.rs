@@ -186,7 +186,8 @@ fn observer_publishes_residuals_at_the_board_rate_and_reports() {
     assert!(r["compute_us"]["count"].as_u64().unwrap() == cycles);
     assert!(r["compute_us"]["p50"].as_f64().unwrap() > 0.0);
     // observer.toml's 1 at start; the 2 ticks the gateway measured from its first readings on
-    // (answering at once, about 99.5 % of the answers have lag 2 even on a loaded machine).
+    // (answering at once, with the newest command it had before publishing the state, no
+    // answer can lag 1: a 1 here would be the observer's, not the machine's).
     assert_eq!(r["link_lag_ticks"], 2, "{r}");
     assert!(r["link_lag_changes"].as_u64().unwrap() >= 1, "{r}");
 }

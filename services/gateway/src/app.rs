@@ -8,9 +8,9 @@
 //!    speaking another protocol version ends the gateway with an error saying so;
 //! 4. serve: every state frame is published on `<prefix>/state` and answered with one command
 //!    frame, once the command computed from it came or the wait ran out (`bus.answer_wait_us`,
-//!    700 µs as shipped, or `--answer-wait-us`; at 0 at once, with the newest command); link health,
-//!    with the lag of the answers in board ticks (`command_lag`), goes out every
-//!    `health_period_ms`. A board silent for `silence_timeout_ms` is named in a warning and
+//!    700 µs as shipped, or `--answer-wait-us`; at 0 at once, with the newest command that came
+//!    before the state was published); link health, with the lag of the answers in board ticks
+//!    (`command_lag`), goes out every `health_period_ms`. A board silent for `silence_timeout_ms` is named in a warning and
 //!    asked for its hello again (step 3);
 //! 5. on SIGINT/SIGTERM (or `--seconds`), send a disarming zero command (counted as sent, not
 //!    as a timeout), write the report. A refused board is sent nothing more.
@@ -306,10 +306,11 @@ fn serve(
                 last_frame = received;
                 match inbound {
                     Inbound::State(state) => {
-                        if let Err(e) = ports.states.send(state) {
-                            failure = Some(Err(e.into()));
-                            return;
-                        }
+                        // The newest command before the state goes out: answering at once then
+                        // always answers with one computed from an earlier state (lag 2, or
+                        // more when late). Read after, a command source woken by the state
+                        // that runs before this thread resumes (a loaded two-core machine)
+                        // would make some answers lag 1 and the lag the observer models flap.
                         match ports.commands.latest() {
                             Ok(Some(c)) => ports.latest = Some(c),
                             Ok(None) => {}
@@ -317,6 +318,10 @@ fn serve(
                                 failure = Some(Err(e.into()));
                                 return;
                             }
+                        }
+                        if let Err(e) = ports.states.send(state) {
+                            failure = Some(Err(e.into()));
+                            return;
                         }
                         if ports.estop.load(Ordering::Relaxed) {
                             let len = match link.disarm_frame(monotonic_ns(), &mut out) {
