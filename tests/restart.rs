@@ -209,7 +209,9 @@ fn killed_behavior_and_observer_are_restarted_and_the_run_goes_on() {
     // longer sent, and kept writing, so the board's watchdog never tripped; nothing fell.
     let gateway = &s["link"]["gateway"];
     assert!(gateway["commands_zeroed_by_timeout"].as_u64().unwrap() > 0, "{gateway}");
-    assert_eq!(s["link"]["board"]["watchdog_trips"], 0, "{s}");
+    // (A board powered up more than its 50 ms watchdog before the gateway connected, on a
+    // loaded machine, has tripped once before any command: not the case checked here.)
+    assert_eq!(s["link"]["board"]["watchdog_trips_armed"], 0, "{s}");
     assert_eq!(s["outcome"]["fell"], false, "{s}");
     assert!(s["sim_time_s"].as_f64().unwrap() > 11.9, "it ran to its end: {s}");
 

@@ -185,6 +185,7 @@ impl Board {
         let wd = self.watchdog.tick();
         if wd.tripped {
             self.counters.watchdog_trips += 1;
+            self.counters.watchdog_trips_armed += u64::from(self.counters.armed_ticks > 0);
         }
         if wd.cleared {
             self.counters.watchdog_clears += 1;

@@ -59,6 +59,11 @@ pub struct BoardCounters {
     pub watchdog_trips: u64,
     /// Times a CLEAR_TIMEOUT|ARM command cleared it.
     pub watchdog_clears: u64,
+    /// Of the trips, those after the drivers were first armed: a host that drove the motors
+    /// and then fell silent. The trip of a board powered up before its host connects (the
+    /// watchdog runs from power-up) is not one.
+    #[serde(default)]
+    pub watchdog_trips_armed: u64,
     /// Ticks run with the drivers armed (PWM applied); the rest applied zero PWM.
     #[serde(default)]
     pub armed_ticks: u64,

@@ -177,6 +177,8 @@ fn watchdog_latches_without_commands_and_clears_only_with_clear_timeout_and_arm(
     assert!(board.applied_pwm().iter().all(|&u| u == 0.0));
     assert_eq!(board.counters().watchdog_trips, 2);
     assert_eq!(board.counters().watchdog_clears, 1);
+    // The power-up trip came before any host armed the drivers; only the second is a host's.
+    assert_eq!(board.counters().watchdog_trips_armed, 1);
 }
 
 #[test]
