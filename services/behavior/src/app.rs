@@ -3,7 +3,7 @@
 //!
 //! Lifecycle, all on the calling thread (iceoryx2 ports are not `Send`):
 //! 1. **start-up**: load `robot.toml`, `gait.toml` and, with `--scenario`, the scenario's
-//!    `[task]` (climb when absent); build the [`Behavior`](crate::Behavior); open the bus under
+//!    `[task]` (climb when absent); build the [`Behavior`]; open the bus under
 //!    the prefix (subscribers of `state` and `residuals`, publishers of `behavior`,
 //!    `command` and `terrain`) — the SIGINT/SIGTERM flag installed before all of it, so that a
 //!    signal during start-up is a clean stop; reserve the mode-change list of the report;

@@ -15,9 +15,11 @@
 //!   → **exit**: trot on `climb.exit_cycles` cycles and stand (**done**, III.E); otherwise
 //!   **tread trot** (III.D) with the triangle rotated to the stair slope, at least
 //!   `tread_trot_min_ms` and until a front leg's stair contact or `tread_trot_max_ms` → the next
-//!   front bound (or a rear leg's → the rear bound);
+//!   front bound (or a rear leg's → the rear bound), or a level pitch for `climb.level_ms` →
+//!   **exit**;
 //! - in the tread trot, a stair contact with the toe over `climb.riser_behind_max` behind its
-//!   hip met no riser but something on the tread (a brick's face): no bound, and that leg's
+//!   hip, and not within `climb.riser_match` of the felt face of its pair's next riser, met no
+//!   riser but something on the tread (a brick's face): no bound, and that leg's
 //!   swings go `climb.elevator_lift` higher for `climb.elevator_ms` (the elevator reflex, beyond
 //!   the paper) so that it steps over it.
 //!

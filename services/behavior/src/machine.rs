@@ -10,7 +10,7 @@ use proprio_bus::{
 use proprio_config::RobotConfig;
 use proprio_gait::{ClimbConfig, GaitConfig, GaitError, Leg, RampError, SpeedRamp, Trot};
 use proprio_model::{leg_to_level, LegKinematics, LegParams, Vec2};
-use proprio_terrain::{Proprioception, Terrain};
+use proprio_terrain::{Proprioception, Terrain, TOE_RADIUS_M};
 use proprio_wire::Status;
 
 /// What the behavior is asked to do.
@@ -180,6 +180,8 @@ pub struct Behavior {
     /// Behavior time until which each leg's tread-trot swings go higher (the elevator
     /// reflex), s.
     elevate_until: [f64; 4],
+    /// Behavior time since which the pitch has been level without a break in this mode, s.
+    level_since: Option<f64>,
     /// The staircase as felt so far.
     terrain: Terrain,
     /// Each toe's vertical load in the last cycle (level frame), N.
@@ -232,6 +234,7 @@ impl Behavior {
             standing: [false; 4],
             last_t: 0.0,
             elevate_until: [f64::NEG_INFINITY; 4],
+            level_since: None,
             terrain: Terrain::new(robot.body.hip_x),
             load: [0.0; 4],
             grounded: [true; 4],
@@ -264,6 +267,7 @@ impl Behavior {
         self.pending = Some(ModeChange { t_s: t, from: self.mode, to, reason, leg });
         self.mode = to;
         self.mode_start = t;
+        self.level_since = None;
     }
 
     /// One control cycle: the command computed from `state` at host time `now_ns`, using the
@@ -495,12 +499,21 @@ impl Behavior {
                 // pair's contact counts once `tread_confirmations` of them came within 1.5
                 // periods of each other.
                 let min_done = gait_t >= c.tread_trot_min_ms * 1e-3;
+                let level = pitch.abs() < c.level_pitch_deg.to_radians();
+                self.level_since = if level { Some(self.level_since.unwrap_or(t)) } else { None };
+                let level_long = self.level_since.is_some_and(|s| t - s >= c.level_ms * 1e-3);
                 match det {
                     // A riser is met ahead of the hip; a toe stopped further behind it struck
                     // something standing on the tread (the brick's face): no bound, which would
                     // pitch the body onto it, but the elevator reflex, which steps over it.
                     Some((DetectionKind::Stair, leg))
-                        if toes[leg.index()].x < -c.riser_behind_max =>
+                        if toes[leg.index()].x < -c.riser_behind_max
+                            && !self
+                                .terrain
+                                .past_next_riser(leg.index(), toes[leg.index()], pitch)
+                                .is_some_and(|past| {
+                                    (past + TOE_RADIUS_M).abs() < c.riser_match
+                                }) =>
                     {
                         self.elevate_until[leg.index()] = t + c.elevator_ms * 1e-3;
                     }
@@ -516,11 +529,11 @@ impl Behavior {
                             self.start_bound(t, pair, ChangeReason::StairContact, Some(leg));
                         }
                     }
-                    // No riser met for the whole tread trot and the body level: the top
-                    // (the rear pair's last bound may leave a little pitch that the trot on
-                    // the landing then evens out).
-                    _ if gait_t >= c.tread_trot_max_ms * 1e-3
-                        && pitch.abs() < c.level_pitch_deg.to_radians() =>
+                    // No riser met and the body level for `level_ms` (the rear pair's last
+                    // bound may leave a little pitch that the trot on the landing then evens
+                    // out), or at the end of the tread trot: the top.
+                    _ if (min_done && level_long)
+                        || (gait_t >= c.tread_trot_max_ms * 1e-3 && level) =>
                     {
                         self.change(t, Mode::Exit, ChangeReason::NoRiserAhead, None);
                     }
@@ -575,13 +588,18 @@ impl Behavior {
     }
 
     /// The posture correction of `leg`: deeper for the rear pair, shallower for the front;
-    /// while the front pair is two treads ahead (it has bounded twice since the rear last
-    /// did), the rear pair also stands `rear_deeper` deeper, so that the back of the body
-    /// clears the riser its legs are about to climb.
+    /// while the front pair stands two treads above the rear as felt ([`Terrain::standing_on`]:
+    /// a bound that landed back on its tread climbed nothing, so counting bounds would keep
+    /// the rear deeper on the landing and the body nose-down), the rear pair also stands
+    /// `rear_deeper` deeper, so that the back of the body clears the riser its legs are about
+    /// to climb.
     fn deeper(&self, leg: Leg) -> f64 {
+        let [front, rear] = self.terrain.standing_on();
+        // A front bound under way counts as climbed, as it will have once it lands.
+        let bounding = self.bound.is_some_and(|b| b.pair == Pair::Front);
         if leg.index() < 2 {
             -self.posture
-        } else if self.front_bounds >= self.rear_bounds + 2 {
+        } else if front + usize::from(bounding) >= rear + 2 {
             self.posture + self.climb.rear_deeper
         } else {
             self.posture

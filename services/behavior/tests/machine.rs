@@ -268,7 +268,10 @@ fn in_tread_trot(robot: &RobotConfig, gait: &GaitConfig) -> (Behavior, u64, u64)
 
 #[test]
 fn on_a_tread_a_toe_stopped_behind_its_hip_starts_no_bound_and_one_ahead_does() {
-    let (robot, gait) = configs();
+    let (robot, mut gait) = configs();
+    // The hip rule alone: the felt riser (where the first bound's contact was, the toes never
+    // moving here) is not to count as near.
+    gait.climb.riser_match = 0.0;
     let (mut b, ms, total) = in_tread_trot(&robot, &gait);
     let depth = -gait.climb.stand_depth;
     let behind = Vec2::new(-gait.climb.riser_behind_max - 0.03, depth);
@@ -285,8 +288,32 @@ fn on_a_tread_a_toe_stopped_behind_its_hip_starts_no_bound_and_one_ahead_does() 
 }
 
 #[test]
-fn a_toe_stopped_behind_its_hip_swings_higher_for_a_while_and_only_that_leg() {
+fn a_toe_stopped_behind_its_hip_at_the_felt_riser_starts_the_bound() {
     let (robot, gait) = configs();
+    let c = gait.climb;
+    // The first bound's riser contact, toe at x = 0 (the toes never move here), put the face of
+    // the riser the front pair climbs next 1 cm (the toe's radius) ahead of that toe. The bound
+    // landed nowhere higher, so that riser is still the next.
+    let depth = -c.stand_depth;
+    let far = Vec2::new(-(c.riser_match + 0.03).max(c.riser_behind_max + 0.03), depth);
+    let near = Vec2::new(-c.riser_behind_max - 0.01, depth);
+    assert!(near.x.abs() < c.riser_match, "the shipped riser_match covers the rear toes' 2–3 cm");
+    let stair = |total| detection(DetectionKind::Stair, Leg::FrontRight, total, 0.0);
+    let (mut b, ms, total) = in_tread_trot(&robot, &gait);
+    let out =
+        b.step(&state_with_toe(&robot, &gait, ms, Leg::FrontRight, far), &stair(total + 1), 0);
+    assert!(out.change.is_none(), "far from the felt riser: a brick's face: {:?}", out.change);
+    let s = state_with_toe(&robot, &gait, ms + 1, Leg::FrontRight, near);
+    let change = b.step(&s, &stair(total + 2), 0).change.expect("at the felt riser: a riser");
+    assert_eq!((change.to, change.leg), (Mode::BoundFront, Some(Leg::FrontRight)));
+}
+
+#[test]
+fn a_toe_stopped_behind_its_hip_swings_higher_for_a_while_and_only_that_leg() {
+    let (robot, mut gait) = configs();
+    gait.climb.riser_match = 0.0;
+    // The body here is level throughout: no top for the length of the test.
+    gait.climb.level_ms = 60_000.0;
     let params = robot.leg_params();
     let (mut reflexed, ms, total) = in_tread_trot(&robot, &gait);
     let mut plain = reflexed.clone();
@@ -358,4 +385,33 @@ fn a_first_bound_whose_toes_stay_at_the_riser_is_refused() {
         b.step(&state(&robot, &gait, ms), &quiet(1), 0);
     }
     assert_eq!(b.mode(), Mode::Refused);
+}
+
+#[test]
+fn a_body_level_for_level_ms_in_the_tread_trot_is_the_top_and_a_pitched_one_is_not() {
+    let (robot, gait) = configs();
+    let c = gait.climb;
+    let quiet = |total| detection(DetectionKind::Touchdown, Leg::FrontLeft, total, 0.0);
+    // Pitched as on the stairs (the pairs a rise apart): no top, however long.
+    let (mut pitched, ms, total) = in_tread_trot(&robot, &gait);
+    for k in 0..3 * c.level_ms as u64 {
+        let mut s = state(&robot, &gait, ms + k);
+        s.imu_orientation[1] = 0.25;
+        pitched.step(&s, &quiet(total), 0);
+        assert_eq!(pitched.mode(), Mode::TreadTrot, "at {k} ms");
+    }
+    // Level (as `in_tread_trot` has been since its tread trot began, `tread_trot_min_ms` + 1
+    // ago): the top once `level_ms` have passed, long before the tread trot's end.
+    let (mut level, ms, total) = in_tread_trot(&robot, &gait);
+    let mut exit = None;
+    for k in 0..c.tread_trot_max_ms as u64 {
+        if let Some(change) = level.step(&state(&robot, &gait, ms + k), &quiet(total), 0).change {
+            exit = Some((k, change));
+            break;
+        }
+    }
+    let (k, change) = exit.expect("a level tread trot ends");
+    assert_eq!((change.to, change.reason), (Mode::Exit, ChangeReason::NoRiserAhead));
+    let since_start = (k + c.tread_trot_min_ms as u64 + 1) as f64;
+    assert!((since_start - c.level_ms).abs() <= 2.0, "after {since_start} ms");
 }

@@ -212,6 +212,7 @@ impl Validate for ClimbConfig {
         c.within("climb.tread_trot_blend_ms", self.tread_trot_blend_ms, 0.0, 10_000.0);
         c.within("climb.tread_confirmations", self.tread_confirmations.into(), 1.0, 10.0);
         c.within("climb.level_pitch_deg", self.level_pitch_deg, 0.1, 45.0);
+        c.within("climb.level_ms", self.level_ms, 0.0, 60_000.0);
         c.within("climb.pitch_max_deg", self.pitch_max_deg, 0.0, 59.0);
         c.within("climb.posture_gain", self.posture_gain, 0.0, 1.0);
         c.within("climb.posture_max", self.posture_max, 0.0, 0.1);
@@ -223,6 +224,7 @@ impl Validate for ClimbConfig {
         c.within("climb.over_riser_min", self.over_riser_min, -0.1, 0.1);
         c.within("climb.refused_toe_x", self.refused_toe_x, -0.1, 0.1);
         c.within("climb.riser_behind_max", self.riser_behind_max, 0.0, 0.3);
+        c.within("climb.riser_match", self.riser_match, 0.0, 0.3);
         c.within("climb.elevator_lift", self.elevator_lift, 0.0, 0.2);
         c.within("climb.elevator_ms", self.elevator_ms, 0.0, 10_000.0);
         c.within("climb.exit_cycles", self.exit_cycles, 0.0, 1000.0);
@@ -364,6 +366,10 @@ pub struct ClimbConfig {
     /// (level frame, m) starts no bound: a riser is met ahead of the hip, and a toe stopped
     /// behind it struck something on the tread (the brick's face).
     pub riser_behind_max: f64,
+    /// ...unless the toe stopped within this of the face of the riser its pair climbs next as
+    /// felt (`proprio_terrain`), m: that is the riser, wherever the hip (the rear pair meets
+    /// the riser the front pair felt with its hips over it, the body pitched by the climb).
+    pub riser_match: f64,
     /// The elevator reflex (beyond the paper; the stumble reaction of animals' and legged
     /// robots' swing legs): after such a contact, that leg's tread-trot swings go
     /// `elevator_lift` m higher for `elevator_ms`, so that the toe steps over what stopped it.
@@ -371,6 +377,10 @@ pub struct ClimbConfig {
     pub elevator_ms: f64,
     /// Top reached (paper III.E): |pitch| below this after a bound cycle, degrees.
     pub level_pitch_deg: f64,
+    /// ...or below it without a break for this long in the tread trot (after
+    /// `tread_trot_min_ms`), ms: on the stairs the pairs stand at least a rise apart, which
+    /// pitches the body, so a level body that stays level stands on the top.
+    pub level_ms: f64,
     /// Then trot on for this many ground-trot cycles and stand.
     pub exit_cycles: f64,
 }
