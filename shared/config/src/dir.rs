@@ -51,6 +51,7 @@ pub const BUILT_IN: &[(&str, &str)] = &[
         "survey/risers-above-reach.toml",
         include_str!("../../../config/survey/risers-above-reach.toml"),
     ),
+    ("survey/unseen-rises.toml", include_str!("../../../config/survey/unseen-rises.toml")),
 ];
 
 /// How the configuration directory was chosen.
