@@ -7,45 +7,20 @@
 // `#[cfg(test)]` code, not an integration test's helpers).
 #![allow(clippy::unwrap_used)]
 
-use proprio_behavior::{ChangeReason, Task};
+mod common;
+
+use common::gait;
+use proprio_behavior::ChangeReason;
 use proprio_bus::Mode;
-use proprio_config::RobotConfig;
-use proprio_gait::GaitConfig;
-use proprio_gateway::Limits;
 use proprio_lockstep::{Harness, Runtime};
 use proprio_sim::Scenario;
 use std::path::PathBuf;
 
-fn config(name: &str) -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../config").join(name)
-}
-
-fn gait() -> GaitConfig {
-    proprio_config::load(config("gait.toml")).unwrap()
-}
-
-/// Climbs the survey case `name` until done, a fall or 60 s.
+/// Climbs the survey case `name` (`tests/scenarios/<name>.toml`).
 fn climb(name: &str) -> Harness<Runtime> {
-    let robot: RobotConfig = proprio_config::load(config("robot.toml")).unwrap();
     let path =
         PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(format!("tests/scenarios/{name}.toml"));
-    let scenario = Scenario::load(path).unwrap();
-    let runtime = Runtime::new(
-        &robot,
-        &proprio_config::load(config("observer.toml")).unwrap(),
-        &gait(),
-        Task::Climb,
-    )
-    .unwrap();
-    let limits = Limits::for_robot(&robot, 5.0, 30.0);
-    let mut h = Harness::new(&robot, &scenario, None, limits, runtime).unwrap();
-    for _ in 0..60_000 {
-        h.step();
-        if h.world().fell().is_some() || h.controller().behavior().mode() == Mode::Done {
-            break;
-        }
-    }
-    h
+    common::climb(&Scenario::load(path).unwrap())
 }
 
 fn assert_climbed(name: &str, h: &Harness<Runtime>) {

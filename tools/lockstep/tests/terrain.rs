@@ -7,41 +7,19 @@
 // `#[cfg(test)]` code, not an integration test's helpers).
 #![allow(clippy::unwrap_used)]
 
-use proprio_behavior::Task;
-use proprio_bus::Mode;
-use proprio_config::RobotConfig;
-use proprio_gateway::Limits;
+mod common;
+
+use common::config;
 use proprio_lockstep::{Harness, Runtime};
 use proprio_sim::Scenario;
-use std::path::PathBuf;
-
-fn config(name: &str) -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../config").join(name)
-}
 
 /// Climbs `stairs.toml` with its staircase resized to `rise` × `run`, until done, a fall or
 /// 60 s.
 fn climb(rise: f64, run: f64) -> Harness<Runtime> {
-    let robot: RobotConfig = proprio_config::load(config("robot.toml")).unwrap();
     let mut scenario = Scenario::load(config("scenarios/stairs.toml")).unwrap();
     let stairs = scenario.world.stairs.as_mut().expect("stairs.toml has stairs");
     (stairs.rise, stairs.run) = (rise, run);
-    let runtime = Runtime::new(
-        &robot,
-        &proprio_config::load(config("observer.toml")).unwrap(),
-        &proprio_config::load(config("gait.toml")).unwrap(),
-        Task::Climb,
-    )
-    .unwrap();
-    let limits = Limits::for_robot(&robot, 5.0, 30.0);
-    let mut h = Harness::new(&robot, &scenario, None, limits, runtime).unwrap();
-    for _ in 0..60_000 {
-        h.step();
-        if h.world().fell().is_some() || h.controller().behavior().mode() == Mode::Done {
-            break;
-        }
-    }
-    h
+    common::climb(&scenario)
 }
 
 #[test]
