@@ -10,7 +10,7 @@ use proprio_bus::{
 use proprio_config::RobotConfig;
 use proprio_gait::{ClimbConfig, GaitConfig, GaitError, Leg, RampError, SpeedRamp, Trot};
 use proprio_model::{leg_to_level, LegKinematics, LegParams, Vec2};
-use proprio_terrain::{Proprioception, Terrain, TOE_RADIUS_M};
+use proprio_terrain::{Proprioception, Terrain};
 use proprio_wire::Status;
 
 /// What the behavior is asked to do.
@@ -164,13 +164,10 @@ pub struct Behavior {
     seq: u64,
     armed_seen: bool,
     bounds_done: u32,
-    /// Bounds of the front and the rear pair so far.
-    front_bounds: u32,
     /// Front bounds for a riser contact in a row that climbed nothing, and whether the bound
     /// under way is one.
     failed_climbs: u32,
     climbing_bound: bool,
-    rear_bounds: u32,
     pending: Option<ModeChange>,
     footing: Footing,
     /// Which legs were meant to stand in the last cycle (what the footing adapts).
@@ -225,10 +222,8 @@ impl Behavior {
             seq: 0,
             armed_seen: false,
             bounds_done: 0,
-            front_bounds: 0,
             failed_climbs: 0,
             climbing_bound: false,
-            rear_bounds: 0,
             pending: None,
             footing: Footing::new(gait.climb.footing),
             standing: [false; 4],
@@ -508,12 +503,12 @@ impl Behavior {
                     // pitch the body onto it, but the elevator reflex, which steps over it.
                     Some((DetectionKind::Stair, leg))
                         if toes[leg.index()].x < -c.riser_behind_max
-                            && !self
-                                .terrain
-                                .past_next_riser(leg.index(), toes[leg.index()], pitch)
-                                .is_some_and(|past| {
-                                    (past + TOE_RADIUS_M).abs() < c.riser_match
-                                }) =>
+                            && !self.terrain.at_next_riser(
+                                leg.index(),
+                                toes[leg.index()],
+                                pitch,
+                                c.riser_match,
+                            ) =>
                     {
                         self.elevate_until[leg.index()] = t + c.elevator_ms * 1e-3;
                     }
@@ -615,10 +610,6 @@ impl Behavior {
         self.bound = Some(Bound::new(pair, config, self.climb.recover, self.last_toe));
         for leg in Leg::ALL.into_iter().filter(|&l| pair.contains(l)) {
             self.footing.reset(leg);
-        }
-        match pair {
-            Pair::Front => self.front_bounds += 1,
-            Pair::Rear => self.rear_bounds += 1,
         }
         self.confirmations = [(0, f64::NEG_INFINITY); 2];
         self.climbing_bound = reason == ChangeReason::StairContact;

@@ -10,8 +10,8 @@
 //!    frame, once the command computed from it came or the wait ran out (`bus.answer_wait_us`,
 //!    700 µs as shipped, or `--answer-wait-us`; at 0 at once, with the newest command that came
 //!    before the state was published); link health, with the lag of the answers in board ticks
-//!    (`command_lag`), goes out every `health_period_ms`. A board silent for `silence_timeout_ms` is named in a warning and
-//!    asked for its hello again (step 3);
+//!    (`command_lag`), goes out every `health_period_ms`. A board silent for
+//!    `silence_timeout_ms` is named in a warning and asked for its hello again (step 3);
 //! 5. on SIGINT/SIGTERM (or `--seconds`), send a disarming zero command (counted as sent, not
 //!    as a timeout), write the report. A refused board is sent nothing more.
 //!

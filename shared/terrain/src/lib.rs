@@ -268,6 +268,14 @@ impl Terrain {
         Some(self.toe_x(leg, toe, pitch) - face)
     }
 
+    /// Whether the toe of `leg` at `toe` (level frame) stands within `tolerance` m of where a toe
+    /// touching the face of the riser its pair climbs next stands (one toe radius short of the
+    /// face, as felt). False while that riser was never felt.
+    pub fn at_next_riser(&self, leg: usize, toe: Vec2, pitch: f64, tolerance: f64) -> bool {
+        self.past_next_riser(leg, toe, pitch)
+            .is_some_and(|past| (past + TOE_RADIUS_M).abs() < tolerance)
+    }
+
     /// Riser contacts and landings taken in so far: it changes exactly when an estimate does.
     pub fn measurements(&self) -> u64 {
         self.measurements

@@ -17,8 +17,9 @@
 //! So the controller's command acts at the board's next tick, one tick after the state it was
 //! computed from (lag 1), as with the processes, where the gateway waits up to
 //! `bus.answer_wait_us` for the command computed from each state. [`Answering::Newest`] answers
-//! with the command of the state before instead (lag 2), the gateway without the wait. The byte path is the real one (encode, COBS, CRC, decode), so link faults of the
-//! scenario behave as over the pseudo-terminal. [`Stalling`] adds the host's scheduling
+//! with the command of the state before instead (lag 2), the gateway without the wait. The
+//! byte path is the real one (encode, COBS, CRC, decode), so link faults of the scenario behave
+//! as over the pseudo-terminal. [`Stalling`] adds the host's scheduling
 //! stalls, deterministically, for what the processes see on a busy machine.
 
 mod controller;
