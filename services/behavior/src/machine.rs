@@ -156,6 +156,9 @@ pub struct Behavior {
     /// Posture correction, m: how much deeper the rear toes and shallower the front toes stand
     /// (low-passed), to keep the pitch below `climb.pitch_max_deg` on the stairs.
     posture: f64,
+    /// How much deeper the rear toes stand for the back of the body (`climb.rear_deeper`,
+    /// low-passed), m.
+    rear_extra: f64,
     /// Stair detections of the front and rear pair in this tread trot: count and time of the
     /// last.
     confirmations: [(u32, f64); 2],
@@ -216,6 +219,7 @@ impl Behavior {
             bound: None,
             last_toe: [stand; 4],
             posture: 0.0,
+            rear_extra: 0.0,
             bound_end: [stand; 4],
             confirmations: [(0, f64::NEG_INFINITY); 2],
             detections_seen: 0,
@@ -294,8 +298,11 @@ impl Behavior {
             standing: self.grounded,
             load: self.load,
         });
+        if self.mode == Mode::TreadTrot {
+            self.terrain.walked_up(&toes, &self.load, &self.grounded, pitch);
+        }
         self.transitions(t, pitch, detection, &toes);
-        self.update_posture(pitch);
+        self.update_posture(pitch, t - self.mode_start);
         self.update_footing(t);
 
         self.seq += 1;
@@ -554,14 +561,20 @@ impl Behavior {
     /// stairs, a pitch above `pitch_max_deg` shortens the front legs and lengthens the rear
     /// ones by `posture_gain` m per rad over it, at most `posture_max` m, low-passed with
     /// `posture_tau_ms`. The front pair climbs a tread before the rear pair reaches its riser
-    /// (the hips are 1.5 treads apart), which alone would pitch the body up to 45°.
-    fn update_posture(&mut self, pitch: f64) {
+    /// (the hips are 1.5 treads apart), which alone would pitch the body up to 45°. The rear
+    /// pair's `rear_deeper` ([`Self::rear_deeper_now`]) is low-passed the same way, with
+    /// `rear_deeper_tau_ms`.
+    fn update_posture(&mut self, pitch: f64, gait_t: f64) {
         let c = &self.climb;
         let on_stairs = self.on_stairs();
         let over = (pitch - c.pitch_max_deg.to_radians()).max(0.0);
         let goal = if on_stairs { (c.posture_gain * over).min(c.posture_max) } else { 0.0 };
         let a = (1e-3 / (c.posture_tau_ms * 1e-3).max(1e-3)).min(1.0);
         self.posture += a * (goal - self.posture);
+        let goal = if self.rear_deeper_now(gait_t) { c.rear_deeper } else { 0.0 };
+        let a =
+            if c.rear_deeper_tau_ms > 0.0 { (1.0 / c.rear_deeper_tau_ms).min(1.0) } else { 1.0 };
+        self.rear_extra += a * (goal - self.rear_extra);
     }
 
     /// Whether the robot is climbing: between the first bound and the exit.
@@ -582,22 +595,31 @@ impl Behavior {
         }
     }
 
-    /// The posture correction of `leg`: deeper for the rear pair, shallower for the front;
-    /// while the front pair stands two treads above the rear as felt ([`Terrain::standing_on`]:
-    /// a bound that landed back on its tread climbed nothing, so counting bounds would keep
-    /// the rear deeper on the landing and the body nose-down), the rear pair also stands
-    /// `rear_deeper` deeper, so that the back of the body clears the riser its legs are about
-    /// to climb.
-    fn deeper(&self, leg: Leg) -> f64 {
+    /// Whether the rear pair should stand `rear_deeper` deeper at gait time `gait_t`: while
+    /// the front pair stands two treads above it as felt ([`Terrain::standing_on`]: a bound
+    /// that landed back on its tread climbed nothing, so counting bounds would keep the rear
+    /// deeper on the landing and the body nose-down), or one tread above it in a tread trot
+    /// that met no riser for `rear_deeper_after_ms` (the front pair on the top, where no front
+    /// bound comes first), so that the back of the body clears the riser the rear legs are
+    /// about to climb.
+    fn rear_deeper_now(&self, gait_t: f64) -> bool {
+        let c = &self.climb;
         let [front, rear] = self.terrain.standing_on();
         // A front bound under way counts as climbed, as it will have once it lands.
         let bounding = self.bound.is_some_and(|b| b.pair == Pair::Front);
+        front + usize::from(bounding) >= rear + 2
+            || (self.mode == Mode::TreadTrot
+                && front > rear
+                && gait_t >= c.rear_deeper_after_ms * 1e-3)
+    }
+
+    /// The posture correction of `leg`: deeper for the rear pair, shallower for the front, and
+    /// the rear pair's [`Self::rear_deeper_now`] on top.
+    fn deeper(&self, leg: Leg) -> f64 {
         if leg.index() < 2 {
             -self.posture
-        } else if front + usize::from(bounding) >= rear + 2 {
-            self.posture + self.climb.rear_deeper
         } else {
-            self.posture
+            self.posture + self.rear_extra
         }
     }
 

@@ -415,3 +415,101 @@ fn a_body_level_for_level_ms_in_the_tread_trot_is_the_top_and_a_pitched_one_is_n
     let since_start = (k + c.tread_trot_min_ms as u64 + 1) as f64;
     assert!((since_start - c.level_ms).abs() <= 2.0, "after {since_start} ms");
 }
+
+/// `state` with both front toes `higher` m less deep than the stand (the front pair on a tread
+/// above the rear's), the body pitched `pitch` rad.
+fn state_front_up(
+    robot: &RobotConfig,
+    gait: &GaitConfig,
+    ms: u64,
+    higher: f64,
+    pitch: f64,
+) -> State {
+    let mut s = state(robot, gait, ms);
+    let th =
+        inverse_kinematics(&robot.leg_params(), Vec2::new(0.0, higher - gait.climb.stand_depth))
+            .unwrap();
+    for leg in 0..2 {
+        set_leg_pair(&mut s.theta, leg, th.into());
+    }
+    s.imu_orientation[1] = pitch;
+    s
+}
+
+/// The rear toes' target depth (level frame) in `status`, m.
+fn rear_target_depth(robot: &RobotConfig, status: &proprio_bus::BehaviorStatus, pitch: f64) -> f64 {
+    let params = robot.leg_params();
+    let depth = |l| {
+        let toe = proprio_model::LegKinematics::new(
+            &params,
+            Vec2::from(leg_pair(&status.target_theta, l)),
+        )
+        .toe;
+        -proprio_model::leg_to_level(toe, pitch).y
+    };
+    (depth(2) + depth(3)) / 2.0
+}
+
+#[test]
+fn the_rear_stands_deeper_once_the_tread_trot_one_tread_up_met_no_riser_for_a_while() {
+    let (robot, mut gait) = configs();
+    // The toes never move: off, the refusal of a riser that held them (see `in_tread_trot`).
+    gait.climb.over_riser_min = -0.1;
+    let c = gait.climb;
+    let mut never = gait.clone();
+    never.climb.rear_deeper_after_ms = 60_000.0;
+    // Every toe loaded (20 N up): the footing does not reach for ground, in neither run.
+    let quiet = |total| {
+        let mut r = detection(DetectionKind::Touchdown, Leg::FrontLeft, total, 0.0);
+        for l in 0..4 {
+            set_leg_pair(&mut r.toe_force, l, [0.0, 20.0]);
+        }
+        r
+    };
+    // The first front bound lands 10 cm up (the front toes that much shallower than the rear):
+    // the front pair stands one tread above the rear.
+    let higher = 0.10;
+    let mut runs = [&gait, &never].map(|g| {
+        let mut b = Behavior::new(&robot, g, Task::Climb).unwrap();
+        let mut ms = 0;
+        while b.mode() != Mode::Trot {
+            b.step(&state(&robot, &gait, ms), &quiet(0), 0);
+            ms += 1;
+        }
+        let stair = detection(DetectionKind::Stair, Leg::FrontLeft, 1, 0.0);
+        b.step(&state_front_up(&robot, &gait, ms, higher, 0.0), &stair, 0);
+        assert_eq!(b.mode(), Mode::BoundFront);
+        while b.mode() != Mode::TreadTrot {
+            ms += 1;
+            b.step(&state_front_up(&robot, &gait, ms, higher, 0.0), &quiet(1), 0);
+            assert!(ms < 5000, "the front bound ends");
+        }
+        assert_eq!(b.terrain().standing_on(), [1, 0], "the front pair landed a tread up");
+        (b, ms)
+    });
+    // Pitched as on the stairs (no top), no riser met: the rear pair comes `rear_deeper` down
+    // after `rear_deeper_after_ms`, blended in with `rear_deeper_tau_ms`.
+    let pitch = 0.25;
+    let after = c.rear_deeper_after_ms as u64;
+    let tau = (c.rear_deeper_tau_ms as u64).max(1);
+    let mut extra = Vec::new();
+    for k in 1..after + 3 * tau {
+        let [(a, ms_a), (b, ms_b)] = &mut runs;
+        let sa =
+            a.step(&state_front_up(&robot, &gait, *ms_a + k, higher, pitch), &quiet(1), 0).status;
+        let sb =
+            b.step(&state_front_up(&robot, &gait, *ms_b + k, higher, pitch), &quiet(1), 0).status;
+        assert_eq!((a.mode(), b.mode()), (Mode::TreadTrot, Mode::TreadTrot), "at {k} ms");
+        extra.push(rear_target_depth(&robot, &sa, pitch) - rear_target_depth(&robot, &sb, pitch));
+    }
+    let before = extra[..after as usize - 2].iter().fold(0.0_f64, |m, e| m.max(e.abs()));
+    assert!(before < 1e-9, "deeper before rear_deeper_after_ms, by {before} m");
+    let one_tau = extra[(after + tau) as usize];
+    let expect = c.rear_deeper * (1.0 - (-1.0_f64).exp());
+    assert!(
+        (one_tau - expect).abs() < 0.2 * c.rear_deeper,
+        "one τ in: {one_tau} m, {expect} expected"
+    );
+    let end = *extra.last().unwrap();
+    assert!((end - c.rear_deeper).abs() < 0.1 * c.rear_deeper, "three τ in: {end} m");
+}

@@ -218,6 +218,8 @@ impl Validate for ClimbConfig {
         c.within("climb.posture_max", self.posture_max, 0.0, 0.1);
         c.within("climb.posture_tau_ms", self.posture_tau_ms, 1.0, 10_000.0);
         c.within("climb.rear_deeper", self.rear_deeper, 0.0, 0.1);
+        c.within("climb.rear_deeper_tau_ms", self.rear_deeper_tau_ms, 0.0, 10_000.0);
+        c.within("climb.rear_deeper_after_ms", self.rear_deeper_after_ms, 0.0, 60_000.0);
         c.within("climb.approach_reach", self.approach_reach, 0.0, 0.1);
         c.within("climb.nosing_margin", self.nosing_margin, 0.0, 0.2);
         c.within("climb.climb_attempts", f64::from(self.climb_attempts), 1.0, 100.0);
@@ -362,6 +364,13 @@ pub struct ClimbConfig {
     /// rear toes stand this much deeper, m, so that the back of the pitched body clears the
     /// riser the rear legs are about to climb.
     pub rear_deeper: f64,
+    /// ...blended in and out with this time constant, ms (0: a step), as the pitch limiter's
+    /// correction is: a 4 cm step of the standing rear toes kicks the body's pitch.
+    pub rear_deeper_tau_ms: f64,
+    /// ...and also once the tread trot with the front pair one tread ahead has gone this long,
+    /// ms, without a riser contact: the front pair is on the top (or a long tread), and the rear
+    /// pair meets its riser before the front bounds again.
+    pub rear_deeper_after_ms: f64,
     /// A stair contact in the tread trot with the toe more than this far behind its hip
     /// (level frame, m) starts no bound: a riser is met ahead of the hip, and a toe stopped
     /// behind it struck something on the tread (the brick's face).

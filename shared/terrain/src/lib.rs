@@ -8,7 +8,7 @@
 //! `±hip_x` from its centre, pitch positive nose up, toes given in the *level hip frame* (x
 //! ahead of the hip along the ground, y up, origin on the hip axis).
 //!
-//! Three measurements, each in one place here:
+//! Four measurements, each in one place here:
 //! - **Leg odometry** ([`Terrain::step`]): a standing, loaded toe does not move in the world,
 //!   so the body's centre moves by minus the motion of the toe relative to it (the toe in the
 //!   level frame plus its hip's `±hip_x·cos(pitch)`), averaged over the toes
@@ -21,6 +21,9 @@
 //!   known: the floor is 0), plus the hip offset `±hip_x·sin(pitch)` and the toe's depth. A
 //!   landing less than [`SAME_LEVEL_M`] above the pair's old tread is a bound that did not
 //!   climb, not a new step.
+//! - **A walk-up** ([`Terrain::walked_up`], in a trot): the rear pair's toes, both standing and
+//!   loaded, as high as the next tread the front pair measured (within half its rise): a riser
+//!   low enough for the trot's swing was climbed without a bound.
 //!
 //! Each quantity is the running mean of its measurements ([`Mean`]) with its standard error;
 //! rise is the difference of consecutive tread heights, run of consecutive riser positions.
@@ -222,6 +225,50 @@ impl Terrain {
     /// pair's. Returns the step the pair now stands on.
     pub fn landed(&mut self, front: bool, toes: &[Vec2; 4], load: &[f64; 4], pitch: f64) -> usize {
         let p = usize::from(!front);
+        let z = self.pair_tread_z(front, toes, load, pitch);
+        let k = self.on[p] + 1;
+        if z - self.ground(2 * p) < SAME_LEVEL_M || k > MAX_STEPS {
+            return self.on[p];
+        }
+        self.steps[k - 1].tread_z.add(z);
+        self.measurements += 1;
+        self.on[p] = k;
+        k
+    }
+
+    /// In a trot, the rear pair's toes both standing (`standing`) and loaded at `toes`: if they
+    /// stand on the next tread, as high as the front pair measured it when it landed there
+    /// (within half the rise below it), the rear pair walked up its riser without a bound (a
+    /// low riser that the trot's swing clears), and now stands on that tread. Returns whether
+    /// it did. A brick on the tread (a few centimetres) stays well below half a rise.
+    pub fn walked_up(
+        &mut self,
+        toes: &[Vec2; 4],
+        load: &[f64; 4],
+        standing: &[bool; 4],
+        pitch: f64,
+    ) -> bool {
+        let k = self.on[1] + 1;
+        if k > self.on[0] || ![2, 3].iter().all(|&l| standing[l] && load[l] >= MIN_LOAD_N) {
+            return false;
+        }
+        let Some(next) = self.steps.get(k - 1).and_then(|s| s.tread_z.value()) else {
+            return false;
+        };
+        let z = self.pair_tread_z(false, toes, load, pitch);
+        let ground = self.ground(2);
+        if next - ground < SAME_LEVEL_M || z < next - 0.5 * (next - ground) {
+            return false;
+        }
+        self.steps[k - 1].tread_z.add(z);
+        self.measurements += 1;
+        self.on[1] = k;
+        true
+    }
+
+    /// Height of the tread the front (`front`) or rear pair's toes at `toes` stand on, from
+    /// the other pair's.
+    fn pair_tread_z(&self, front: bool, toes: &[Vec2; 4], load: &[f64; 4], pitch: f64) -> f64 {
         let (legs, others) = if front { ([0, 1], [2, 3]) } else { ([2, 3], [0, 1]) };
         // The other pair's loaded toes give the body's height (both, if neither is loaded:
         // the body rests on them whatever the estimate says); the landing pair's toes both
@@ -234,15 +281,7 @@ impl Terrain {
             .map(|l| self.ground(l) - toes[l].y - self.hip(l, pitch).y)
             .fold((0.0, 0.0), |(s, n), z| (s + z, n + 1.0));
         let body_z = sum / n;
-        let z = legs.iter().map(|&l| body_z + self.hip(l, pitch).y + toes[l].y).sum::<f64>() / 2.0;
-        let k = self.on[p] + 1;
-        if z - self.ground(legs[0]) < SAME_LEVEL_M || k > MAX_STEPS {
-            return self.on[p];
-        }
-        self.steps[k - 1].tread_z.add(z);
-        self.measurements += 1;
-        self.on[p] = k;
-        k
+        legs.iter().map(|&l| body_z + self.hip(l, pitch).y + toes[l].y).sum::<f64>() / 2.0
     }
 
     /// The step each pair stands on: front, rear (0 is the floor).
@@ -409,5 +448,39 @@ mod tests {
         assert_eq!((t.measurements(), t.known_steps()), (3, 2));
         assert_eq!(t.raw_step(2).map(|s| s.riser_x.n), Some(1));
         assert_eq!(t.raw_step(0), None);
+    }
+
+    #[test]
+    fn a_rear_pair_standing_as_high_as_the_next_tread_walked_up_and_one_on_a_brick_did_not() {
+        let mut t = Terrain::new(0.21);
+        // Level body; the front pair lands 0.12 m up (toes 0.12 m below their hips, the rear
+        // toes 0.24 m below theirs on the floor).
+        let toes = |front: f64, rear: f64| {
+            [
+                Vec2::new(0.0, -front),
+                Vec2::new(0.0, -front),
+                Vec2::new(0.0, -rear),
+                Vec2::new(0.0, -rear),
+            ]
+        };
+        assert_eq!(t.landed(true, &toes(0.12, 0.24), &[20.0; 4], 0.0), 1);
+        let standing = [true; 4];
+        // The rear toes 3 cm up (a brick): still on the floor.
+        assert!(!t.walked_up(&toes(0.12, 0.21), &[20.0; 4], &standing, 0.0));
+        // Level with the front's tread, but one rear toe unloaded or in the air: not trusted.
+        let mut light = [20.0; 4];
+        light[3] = 2.0;
+        assert!(!t.walked_up(&toes(0.12, 0.12), &light, &standing, 0.0));
+        let mut swinging = standing;
+        swinging[2] = false;
+        assert!(!t.walked_up(&toes(0.12, 0.12), &[20.0; 4], &swinging, 0.0));
+        assert_eq!(t.standing_on(), [1, 0]);
+        // Within half the rise below it, both standing and loaded: the rear pair is on tread 1.
+        assert!(t.walked_up(&toes(0.12, 0.135), &[20.0; 4], &standing, 0.0));
+        assert_eq!(t.standing_on(), [1, 1]);
+        let z = t.raw_step(1).unwrap().tread_z;
+        assert_eq!(z.n, 2);
+        // Not past the front pair: nothing more to walk up to.
+        assert!(!t.walked_up(&toes(0.12, 0.0), &[20.0; 4], &standing, 0.0));
     }
 }

@@ -133,22 +133,20 @@ fn a_battery_sagging_from_16_8_to_14_volts_still_climbs() {
 fn the_brick_is_an_obstacle_on_the_right_leg_that_hit_it_and_the_robot_recovers() {
     let obstacle = scenario("stairs-obstacle");
     let mut h = harness(&obstacle);
-    let mut hit = None;
+    // Every toe's first contact with the brick, in order: the front-right toe meets it in its
+    // bound's swing; the rear-right one may meet it later.
+    let mut hits = Vec::new();
     for _ in 0..60_000 {
         let s = h.step();
-        if hit.is_none() {
-            hit = s.truth.events.as_slice().iter().find_map(|e| match e.event {
-                Event::ToeFirstContact { leg, kind: ContactKind::Obstacle(_) } => {
-                    Some((leg, e.time_s))
-                }
-                _ => None,
-            });
-        }
+        hits.extend(s.truth.events.as_slice().iter().filter_map(|e| match e.event {
+            Event::ToeFirstContact { leg, kind: ContactKind::Obstacle(_) } => Some((leg, e.time_s)),
+            _ => None,
+        }));
         if h.world().fell().is_some() || h.controller().behavior().mode() == Mode::Done {
             break;
         }
     }
-    let (leg, t_hit) = hit.expect("a toe meets the brick");
+    let (leg, t_hit) = *hits.first().expect("a toe meets the brick");
     assert!(leg == 1 || leg == 3, "the brick lies on the right: leg {leg}");
     let obstacles: Vec<_> = h
         .controller()
@@ -158,7 +156,14 @@ fn the_brick_is_an_obstacle_on_the_right_leg_that_hit_it_and_the_robot_recovers(
         .copied()
         .collect();
     assert!(!obstacles.is_empty(), "no obstacle detected");
-    assert!(obstacles.iter().all(|d| d.leg == leg), "{obstacles:?} (hit by leg {leg})");
+    // Each detection is on a leg whose toe had met the brick by then: never on a leg that did not.
+    for d in &obstacles {
+        assert!(
+            hits.iter().any(|&(l, t)| d.leg == l && t <= d.t_s),
+            "{d:?} on a leg that had not met the brick (hits {hits:?})"
+        );
+    }
+    assert_eq!(obstacles[0].leg, leg, "the first detection is the first hit's leg");
     let latency = obstacles[0].t_s - t_hit;
     assert!((0.0..0.05).contains(&latency), "obstacle detected {latency} s after the hit");
     let changes = h.controller().changes();

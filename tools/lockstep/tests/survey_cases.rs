@@ -58,3 +58,14 @@ fn a_rear_toe_stopped_behind_its_hip_at_the_felt_riser_bounds() {
     let name = "rear-riser-none-rise150-run320-s1";
     assert_climbed(name, &climb(name));
 }
+
+#[test]
+fn the_rear_pair_walks_to_the_last_riser_deeper() {
+    // Its last rear bound began with the body's back already on the last nosing: the front
+    // pair on the landing, no front bound came to stand the rear deeper (docs/climb.md §Tread
+    // trot, `climb.rear_deeper_after_ms`).
+    let name = "top-rear-none-rise170-run280-s2";
+    let h = climb(name);
+    assert_climbed(name, &h);
+    assert_eq!(h.world().stairs_climbed(), 6, "{name}");
+}
