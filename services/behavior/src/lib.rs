@@ -24,10 +24,14 @@
 //!   the paper) so that it steps over it.
 //!
 //! On the stairs, a standing leg whose toe carries no load reaches deeper ([`footing`]): a foot
-//! on an obstacle holds its side up, and its partner would stand in the air.
+//! on an obstacle holds its side up, and its partner would stand in the air. The rear pair
+//! stands `climb.rear_deeper` deeper, blended with `climb.rear_deeper_tau_ms`, while the front
+//! pair is two treads above it as felt, or one above in a tread trot that met no riser for
+//! `climb.rear_deeper_after_ms` (the top), so that the body's back clears the rear's riser.
 //!
 //! Every cycle also feeds [`proprio_terrain::Terrain`] (leg odometry; each stair detection that
-//! counts as a riser; each bound's landing), the staircase as felt ([`Behavior::terrain`]).
+//! counts as a riser; each bound's landing; in the tread trot, the rear pair's walk-up of a low
+//! riser), the staircase as felt ([`Behavior::terrain`]).
 //!
 //! Open-loop PWM is scaled by `climb.nominal_supply_v` over the measured supply, so that a
 //! sagging battery pushes as hard (the paper's bounds shrank as its battery ran down).
