@@ -414,7 +414,7 @@ impl Behavior {
             Mode::Trot if self.ramp.is_some() => {}
             Mode::Trot => {
                 if let Some((DetectionKind::Stair, leg)) = det {
-                    self.terrain.riser_contact(leg.index(), toes[leg.index()], pitch);
+                    self.terrain.riser_contact(leg.index(), toes, &self.load, pitch);
                     if leg.index() < 2 {
                         self.start_bound(t, Pair::Front, ChangeReason::StairContact, Some(leg));
                     }
@@ -520,7 +520,7 @@ impl Behavior {
                         self.elevate_until[leg.index()] = t + c.elevator_ms * 1e-3;
                     }
                     Some((DetectionKind::Stair, leg)) if min_done => {
-                        self.terrain.riser_contact(leg.index(), toes[leg.index()], pitch);
+                        self.terrain.riser_contact(leg.index(), toes, &self.load, pitch);
                         let pair = if leg.index() < 2 { Pair::Front } else { Pair::Rear };
                         let p = usize::from(pair == Pair::Rear);
                         let window = 1.5 * self.tread.period_s();

@@ -15,7 +15,9 @@
 //!   that stood in this cycle and the last.
 //! - **A riser contact** ([`Terrain::riser_contact`], a stair detection): the toe stopped by the
 //!   riser face; the face stands one toe radius ahead of the toe's centre. A leg feels the
-//!   riser of the step after the one its pair stands on.
+//!   riser of the step after the one its pair stands on, unless its toe is more than half a
+//!   rise below that pair's tread: then the pair slid back off the nosing and met the riser of
+//!   the tread it left.
 //! - **A landing** ([`Terrain::landed`], a bound's end): the pair's toes stand on the next
 //!   tread. Its height is the body's height, taken from the *other* pair (on ground already
 //!   known: the floor is 0), plus the hip offset `±hip_x·sin(pitch)` and the toe's depth. A
@@ -210,11 +212,24 @@ impl Terrain {
         self.x + self.hip(leg, pitch).x + toe.x
     }
 
-    /// A riser contact (stair detection) of `leg`, its toe at `toe` (level frame).
-    pub fn riser_contact(&mut self, leg: usize, toe: Vec2, pitch: f64) {
-        let k = self.on[pair(leg)] + 1;
+    /// A riser contact (stair detection) of `leg`, the toes at `toes` (level frame) with
+    /// vertical loads `load`, N. A toe that meets a riser lower than half the rise below the
+    /// tread its pair is believed on (its height from the other pair's, as for a landing) met
+    /// that tread's own riser: the pair slid back off its nosing and stands a step lower. A
+    /// brick on the tread is met above the tread, and a lower contact is not a brick's.
+    pub fn riser_contact(&mut self, leg: usize, toes: &[Vec2; 4], load: &[f64; 4], pitch: f64) {
+        let p = pair(leg);
+        if let Some(k) = self.on[p].checked_sub(1) {
+            let below = if k == 0 { 0.0 } else { self.steps[k - 1].tread_z.value().unwrap_or(0.0) };
+            if let Some(tread) = self.steps[k].tread_z.value() {
+                if self.toe_z(leg, toes, load, pitch) < tread - 0.5 * (tread - below) {
+                    self.on[p] = k;
+                }
+            }
+        }
+        let k = self.on[p] + 1;
         if k <= MAX_STEPS {
-            let x = self.toe_x(leg, toe, pitch) + TOE_RADIUS_M;
+            let x = self.toe_x(leg, toes[leg], pitch) + TOE_RADIUS_M;
             self.steps[k - 1].riser_x.add(x);
             self.measurements += 1;
         }
@@ -267,21 +282,27 @@ impl Terrain {
     }
 
     /// Height of the tread the front (`front`) or rear pair's toes at `toes` stand on, from
-    /// the other pair's.
+    /// the other pair's. Both of the pair's toes count, the bound having set them down (their
+    /// load at the end of a settle is often a few newtons only, the pitched body resting on
+    /// the other pair).
     fn pair_tread_z(&self, front: bool, toes: &[Vec2; 4], load: &[f64; 4], pitch: f64) -> f64 {
-        let (legs, others) = if front { ([0, 1], [2, 3]) } else { ([2, 3], [0, 1]) };
+        let legs = if front { [0, 1] } else { [2, 3] };
+        legs.iter().map(|&l| self.toe_z(l, toes, load, pitch)).sum::<f64>() / 2.0
+    }
+
+    /// Height of `leg`'s toe at `toes[leg]` above the starting floor, from the other pair's
+    /// toes standing on their known tread.
+    fn toe_z(&self, leg: usize, toes: &[Vec2; 4], load: &[f64; 4], pitch: f64) -> f64 {
+        let others = if leg < 2 { [2, 3] } else { [0, 1] };
         // The other pair's loaded toes give the body's height (both, if neither is loaded:
-        // the body rests on them whatever the estimate says); the landing pair's toes both
-        // count, the bound having set them down (their load at the end of a settle is often
-        // a few newtons only, the pitched body resting on the other pair).
+        // the body rests on them whatever the estimate says).
         let any_loaded = others.iter().any(|&l| load[l] >= MIN_LOAD_N);
         let (sum, n) = others
             .into_iter()
             .filter(|&l| !any_loaded || load[l] >= MIN_LOAD_N)
             .map(|l| self.ground(l) - toes[l].y - self.hip(l, pitch).y)
             .fold((0.0, 0.0), |(s, n), z| (s + z, n + 1.0));
-        let body_z = sum / n;
-        legs.iter().map(|&l| body_z + self.hip(l, pitch).y + toes[l].y).sum::<f64>() / 2.0
+        sum / n + self.hip(leg, pitch).y + toes[leg].y
     }
 
     /// The step each pair stands on: front, rear (0 is the floor).
@@ -409,7 +430,7 @@ mod tests {
         walk(&mut t, 0.3, [0.0; 4]);
         assert!((t.body_x() - 0.2997).abs() < 1e-9, "{}", t.body_x());
         // A front toe stopped 0.05 ahead of its hip: the riser is there plus the toe radius.
-        t.riser_contact(0, Vec2::new(0.05, -0.15), 0.0);
+        t.riser_contact(0, &[Vec2::new(0.05, -0.15); 4], &[20.0; 4], 0.0);
         let e = t.estimate(1).unwrap();
         let riser = t.body_x() + hip_x + 0.05 + TOE_RADIUS_M;
         assert!((e.riser_x.unwrap() - riser).abs() < 1e-9);
@@ -439,9 +460,12 @@ mod tests {
         assert_eq!(t.past_next_riser(0, Vec2::new(0.0, 0.0), 0.0), None);
         // A riser and a tread taken; the landings that climbed nothing are no measurement.
         assert_eq!((t.measurements(), t.known_steps()), (2, 1));
-        // The next riser 0.26 further gives the first step's run.
+        // The next riser 0.26 further gives the first step's run: the front toe meets it
+        // 2 cm above tread 1 (the rear toes on the floor, level).
         t.x += 0.26;
-        t.riser_contact(1, Vec2::new(0.05, -0.15), 0.0);
+        let level = [Vec2::new(0.05, -0.05), Vec2::new(0.05, -0.05), toes[2], toes[3]];
+        t.riser_contact(1, &level, &[20.0; 4], 0.0);
+        assert_eq!(t.standing_on(), [1, 0]);
         let e = t.estimate(1).unwrap();
         assert!((e.run.unwrap() - 0.26).abs() < 1e-9, "{e:?}");
         assert_eq!(t.estimates().len(), 2);
@@ -482,5 +506,32 @@ mod tests {
         assert_eq!(z.n, 2);
         // Not past the front pair: nothing more to walk up to.
         assert!(!t.walked_up(&toes(0.12, 0.0), &[20.0; 4], &standing, 0.0));
+    }
+
+    /// A rear pair believed on tread 1 whose toe meets a riser 8 cm below that tread slid
+    /// back off its nosing: it stands on the floor again and the contact is tread 1's riser.
+    /// One met above the tread (a brick on it) changes nothing.
+    #[test]
+    fn a_riser_met_below_the_tread_a_pair_is_believed_on_puts_it_a_step_lower() {
+        let hip_x = 0.21;
+        let mut t = Terrain::new(hip_x);
+        t.steps[0].riser_x.add(0.5);
+        t.steps[0].tread_z.add(0.15);
+        t.steps[1].riser_x.add(0.76);
+        t.steps[1].tread_z.add(0.30);
+        t.on = [2, 1];
+        // The front toes stand 0.22 below their hips on tread 2, the body level.
+        let front = Vec2::new(0.0, -0.22);
+        // A rear toe 0.05 above tread 1: a brick's face; the contact is riser 2's.
+        let brick = [front, front, Vec2::new(0.05, 0.15 + 0.05 - 0.52), Vec2::new(0.0, -0.22)];
+        t.riser_contact(2, &brick, &[20.0; 4], 0.0);
+        assert_eq!(t.standing_on(), [2, 1]);
+        assert_eq!(t.raw_step(2).map(|s| s.riser_x.n), Some(2));
+        // A rear toe 0.07 above the floor, the rear pair off tread 1: riser 1's contact.
+        let low = [front, front, Vec2::new(0.05, 0.07 - 0.52), Vec2::new(0.0, -0.22)];
+        t.riser_contact(2, &low, &[20.0; 4], 0.0);
+        assert_eq!(t.standing_on(), [2, 0]);
+        assert_eq!(t.raw_step(1).map(|s| s.riser_x.n), Some(2));
+        assert_eq!(t.raw_step(2).map(|s| s.riser_x.n), Some(2));
     }
 }
