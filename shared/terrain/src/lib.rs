@@ -219,13 +219,8 @@ impl Terrain {
     /// brick on the tread is met above the tread, and a lower contact is not a brick's.
     pub fn riser_contact(&mut self, leg: usize, toes: &[Vec2; 4], load: &[f64; 4], pitch: f64) {
         let p = pair(leg);
-        if let Some(k) = self.on[p].checked_sub(1) {
-            let below = if k == 0 { 0.0 } else { self.steps[k - 1].tread_z.value().unwrap_or(0.0) };
-            if let Some(tread) = self.steps[k].tread_z.value() {
-                if self.toe_z(leg, toes, load, pitch) < tread - 0.5 * (tread - below) {
-                    self.on[p] = k;
-                }
-            }
+        if self.below_tread(leg, toes, load, pitch) {
+            self.on[p] -= 1;
         }
         let k = self.on[p] + 1;
         if k <= MAX_STEPS {
@@ -233,6 +228,20 @@ impl Terrain {
             self.steps[k - 1].riser_x.add(x);
             self.measurements += 1;
         }
+    }
+
+    /// Whether `leg`'s toe at `toes[leg]` (level frame; the loads `load`, N, as for
+    /// [`Self::riser_contact`]) stands more than half a rise below the tread its pair is
+    /// believed on. False on the floor or while that tread's height is unknown.
+    pub fn below_tread(&self, leg: usize, toes: &[Vec2; 4], load: &[f64; 4], pitch: f64) -> bool {
+        let Some(k) = self.on[pair(leg)].checked_sub(1) else {
+            return false;
+        };
+        let below = if k == 0 { 0.0 } else { self.steps[k - 1].tread_z.value().unwrap_or(0.0) };
+        self.steps[k]
+            .tread_z
+            .value()
+            .is_some_and(|tread| self.toe_z(leg, toes, load, pitch) < tread - 0.5 * (tread - below))
     }
 
     /// The front (`front`) or rear pair ended a bound, the toes at `toes` (level frame) with
