@@ -14,12 +14,19 @@
 //! An obstacle reported for a swinging leg ([`Bound::obstacle`]) replaces the rest of that
 //! leg's swing with the recovery: retract to the minimum length and back from where the toe hit
 //! (`back_off`), swing forward higher, step down onto the obstacle; the other diagonal's two legs
-//! extend by `lift` meanwhile.
+//! extend by `lift` meanwhile. One leg recovers at a time, unless both swinging legs hit at
+//! once (within [`COMMON_HIT_S`]: an obstacle across both, which the observer reports for each);
+//! then both recover and both supporting legs extend.
 
 use crate::legs::{blend, Impedance, LegTarget};
 use proprio_gait::{BoundConfig, Leg, RecoverConfig};
 use proprio_model::motor::PdGains;
 use proprio_model::Vec2;
+
+/// Two obstacle reports on the two swinging legs this close together (s) are one obstacle
+/// across both: the observer queues both in one cycle and publishes one per cycle; 10 ms
+/// leaves room for a late cycle of the multi-process runs.
+pub const COMMON_HIT_S: f64 = 0.01;
 
 /// Which pair bounds.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -116,7 +123,8 @@ pub struct Bound {
     /// then (a tread met before the full extension) plus `settle_preload`, at most
     /// `land_depth`, so that a landing on a tread higher than expected is not a kick.
     settle_depth: [Option<f64>; 4],
-    recovery: Option<Recovery>,
+    /// Each bounding leg's recovery, by its side (`leg.index() % 2`).
+    recovery: [Option<Recovery>; 2],
 }
 
 impl Bound {
@@ -128,7 +136,7 @@ impl Bound {
             timeline: Timeline::of(&config),
             from,
             settle_depth: [None; 4],
-            recovery: None,
+            recovery: [None; 2],
         }
     }
 
@@ -142,14 +150,19 @@ impl Bound {
         for leg in Leg::ALL {
             let l = leg.index();
             // A recovering leg settles when its step onto the obstacle is done.
-            let (settle_from, most) = match &self.recovery {
-                Some(r) if r.leg == leg => (self.recovery_end(r), self.recover.land_depth),
-                _ => (self.timeline.settle, self.config.land_depth),
+            let (settle_from, most) = match self.recovery_of(leg) {
+                Some(r) => (self.recovery_end(&r), self.recover.land_depth),
+                None => (self.timeline.settle, self.config.land_depth),
             };
             if t >= settle_from && self.pair.contains(leg) && self.settle_depth[l].is_none() {
                 self.settle_depth[l] = Some((-toes[l].y + self.config.settle_preload).min(most));
             }
         }
+    }
+
+    /// The recovery of `leg`, if it is recovering.
+    fn recovery_of(&self, leg: Leg) -> Option<Recovery> {
+        self.recovery[leg.index() % 2].filter(|r| r.leg == leg)
     }
 
     /// When the recovery's step onto the obstacle ends, s of bound time.
@@ -160,24 +173,33 @@ impl Bound {
 
     /// The bound is over (a recovery extends it until its step is done and settled).
     pub fn done(&self, t: f64) -> bool {
-        let end = match &self.recovery {
-            Some(r) => {
-                (self.recovery_end(r) + self.config.settle_ms * 1e-3).max(self.timeline.done)
-            }
-            None => self.timeline.done,
-        };
+        let settle = self.config.settle_ms * 1e-3;
+        let end = self
+            .recovery
+            .iter()
+            .flatten()
+            .fold(self.timeline.done, |end, r| end.max(self.recovery_end(r) + settle));
         t >= end
     }
 
     /// An obstacle on `leg` at bound time `t`, its target `current` and its toe `hit`
     /// (measured, level frame): start its recovery if it is a swinging leg of this bound and
-    /// none is under way. Returns whether it started.
+    /// none is under way, or if its partner's started within [`COMMON_HIT_S`] (both hit one
+    /// obstacle). Returns whether it started.
     pub fn obstacle(&mut self, leg: Leg, t: f64, current: Vec2, hit: Vec2) -> bool {
-        if self.recovery.is_some() || !self.pair.contains(leg) || !self.timeline.in_flight(t) {
+        if !self.pair.contains(leg) || !self.timeline.in_flight(t) {
             return false;
         }
-        self.recovery = Some(Recovery { leg, start: t, from: current, hit });
-        true
+        let side = leg.index() % 2;
+        let common = match (self.recovery[side], self.recovery[1 - side]) {
+            (None, None) => true,
+            (None, Some(other)) => t - other.start <= COMMON_HIT_S,
+            (Some(_), _) => false,
+        };
+        if common {
+            self.recovery[side] = Some(Recovery { leg, start: t, from: current, hit });
+        }
+        common
     }
 
     /// Whether the bounding pair's swing ended within the cycle before bound time `t` (the
@@ -191,12 +213,12 @@ impl Bound {
         if !self.pair.contains(leg) {
             return (false, None);
         }
-        match &self.recovery {
-            Some(r) if r.leg == leg => {
-                let end = self.recovery_end(r);
+        match self.recovery_of(leg) {
+            Some(r) => {
+                let end = self.recovery_end(&r);
                 (t < end, Some(end))
             }
-            _ => (self.timeline.in_flight(t), Some(self.timeline.touchdown())),
+            None => (self.timeline.in_flight(t), Some(self.timeline.touchdown())),
         }
     }
 
@@ -206,9 +228,9 @@ impl Bound {
         if !self.pair.contains(leg) {
             return true;
         }
-        match &self.recovery {
-            Some(r) if r.leg == leg => t >= self.recovery_end(r),
-            _ => t >= self.timeline.settle,
+        match self.recovery_of(leg) {
+            Some(r) => t >= self.recovery_end(&r),
+            None => t >= self.timeline.settle,
         }
     }
 
@@ -221,7 +243,7 @@ impl Bound {
             target.toe.y -= deeper;
         }
         // The recovering leg's partner is on the other diagonal too: it extends as well.
-        if let Some(r) = &self.recovery {
+        for r in self.recovery.iter().flatten() {
             if r.leg.bound_partner() == leg && target.impedance.is_some() {
                 target.toe.y -= self.recover.lift * ((t - r.start) / 0.05).clamp(0.0, 1.0);
             }
@@ -239,7 +261,7 @@ impl Bound {
             // Supporting pair: down where it stood (moving it would drag its toes off a tread),
             // pushing for normal force once gathered; lifted when the other diagonal recovers.
             let mut toe = Vec2::new(self.from[l].x, -c.start_depth);
-            if let Some(r) = &self.recovery {
+            for r in self.recovery.iter().flatten() {
                 if other_diagonal(r.leg, leg) {
                     toe.y -= self.recover.lift * ((t - r.start) / 0.05).clamp(0.0, 1.0);
                 }
@@ -248,7 +270,7 @@ impl Bound {
             let impedance = self.stance(c.support_push);
             return LegTarget { toe, gains, extend_pwm: 0.0, extend_force: 0.0, impedance };
         }
-        if let Some(r) = self.recovery.filter(|r| r.leg == leg) {
+        if let Some(r) = self.recovery_of(leg) {
             return self.recovery_target(&r, t, gains);
         }
         let retracted = Vec2::new(c.start_x, -c.retract_length);
@@ -351,7 +373,31 @@ mod tests {
             0.0,
         );
         assert!((swung.toe.x - recover.swing_x).abs() < 1e-3, "{:?}", swung.toe);
-        assert!(!bound.obstacle(Leg::FrontLeft, t, aim, hit), "one recovery at a time");
+        assert!(!bound.obstacle(Leg::FrontLeft, t + 0.01, aim, hit), "one recovery at a time");
+        assert!(!bound.obstacle(Leg::FrontRight, t, aim, hit), "one recovery per leg");
+    }
+
+    #[test]
+    fn both_swinging_legs_hit_at_once_both_recover_and_both_supporting_legs_extend() {
+        let (mut bound, recover, t) = swinging(0.04);
+        let (aim, hit) = (Vec2::new(0.15, -0.11), Vec2::new(0.07, -0.12));
+        let before = bound.target(Leg::RearLeft, t, 0.0).toe.y;
+        assert!(bound.obstacle(Leg::FrontRight, t, aim, hit));
+        assert!(bound.obstacle(Leg::FrontLeft, t + 0.001, aim, hit));
+        let step = (recover.retract_ms + recover.swing_ms + recover.extend_ms) * 1e-3;
+        for (leg, start) in [(Leg::FrontRight, t), (Leg::FrontLeft, t + 0.001)] {
+            let retracted = bound.target(leg, start + recover.retract_ms * 1e-3 - 1e-6, 0.0);
+            assert!((retracted.toe.x - 0.03).abs() < 1e-3, "{leg:?}: {:?}", retracted.toe);
+            assert!(bound.expectation(leg, start + 0.05).0, "{leg:?} in flight");
+            let done = start + step;
+            assert!(!bound.standing(leg, done - 1e-4) && bound.standing(leg, done), "{leg:?}");
+        }
+        let done = t + 0.001 + step;
+        for leg in [Leg::RearLeft, Leg::RearRight] {
+            let lifted = bound.target(leg, t + 0.06, 0.0).toe.y;
+            assert!((before - lifted - recover.lift).abs() < 1e-6, "{leg:?}: {before} {lifted}");
+        }
+        assert!(!bound.done(done) && bound.done(done + bound.config.settle_ms * 1e-3));
     }
 
     #[test]

@@ -448,8 +448,12 @@ impl Behavior {
             Mode::BoundFront | Mode::BoundRear | Mode::Recover => {
                 let Some(mut bound) = self.bound else { return };
                 if let Some((DetectionKind::Obstacle, leg)) = det {
-                    let current = self.last_toe[leg.index()];
-                    if bound.obstacle(leg, gait_t, current, toes[leg.index()]) {
+                    let (l, current) = (leg.index(), self.last_toe[leg.index()]);
+                    // A toe stopped at the felt face of the riser its pair is climbing met
+                    // that riser (its nosing, in the swing), not something on a tread: the
+                    // bound goes on (and at the first riser the refusal above judges it).
+                    let at_riser = self.terrain.at_next_riser(l, toes[l], pitch, c.riser_match);
+                    if !at_riser && bound.obstacle(leg, gait_t, current, toes[l]) {
                         self.bound = Some(bound);
                         // The bound's clock goes on: the mode changes, not the gait time.
                         let start = self.mode_start;

@@ -29,10 +29,21 @@ fn configs() -> (RobotConfig, GaitConfig) {
 
 /// Legs standing at the stand depth, level, armed.
 fn state(robot: &RobotConfig, gait: &GaitConfig, ms: u64) -> State {
-    let th =
-        inverse_kinematics(&robot.leg_params(), Vec2::new(0.0, -gait.climb.stand_depth)).unwrap();
+    state_ahead(robot, gait, ms, None)
+}
+
+/// As [`state`], with one leg's toe `dx` m ahead of its hip.
+fn state_ahead(
+    robot: &RobotConfig,
+    gait: &GaitConfig,
+    ms: u64,
+    ahead: Option<(Leg, f64)>,
+) -> State {
+    let params = robot.leg_params();
     let mut s = State { seq: ms + 1, board_time_us: ms * 1000, supply_v: 16.0, ..State::default() };
     for leg in 0..4 {
+        let dx = ahead.filter(|(l, _)| l.index() == leg).map_or(0.0, |(_, dx)| dx);
+        let th = inverse_kinematics(&params, Vec2::new(dx, -gait.climb.stand_depth)).unwrap();
         set_leg_pair(&mut s.theta, leg, th.into());
     }
     s.board_status = proprio_wire::Status::ARMED.0;
@@ -128,9 +139,19 @@ fn an_obstacle_in_a_bound_swing_starts_the_recovery_of_that_leg_only() {
         flight = Some(out.status.in_expected_flight);
     }
     assert_eq!(flight, Some([1, 1, 0, 0]), "the front pair swings, the rear supports");
-    let out = b.step(
-        &state(&robot, &gait, ms + 1),
+    // The toes stand where the front-left one felt the riser: a toe stopped there met the
+    // riser (the behavior's odometry has not moved: no toe carried a load).
+    ms += 1;
+    let at_riser = b.step(
+        &state(&robot, &gait, ms),
         &detection(DetectionKind::Obstacle, Leg::FrontRight, 3, 0.0),
+        0,
+    );
+    assert!(at_riser.change.is_none(), "an obstacle at the felt riser is the riser");
+    // 10 cm past it, something stands on the tread.
+    let out = b.step(
+        &state_ahead(&robot, &gait, ms + 1, Some((Leg::FrontRight, 0.10))),
+        &detection(DetectionKind::Obstacle, Leg::FrontRight, 4, 0.0),
         0,
     );
     let change = out.change.expect("recovery");

@@ -117,6 +117,9 @@ pub struct Obstacle {
     pub vel_threshold_rad_s: f64,
     pub cross_leg_pos_margin_rad: f64,
     pub cross_leg_vel_margin_rad_s: f64,
+    /// Both swinging legs' velocity residuals over the threshold together, each toe pushed
+    /// back by at least this (and more than up or down): an obstacle across both, N.
+    pub common_force_n: f64,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -179,6 +182,7 @@ impl Validate for ObserverConfig {
         c.within("obstacle.vel_threshold_rad_s", b.vel_threshold_rad_s, 0.0, 1000.0);
         c.within("obstacle.cross_leg_pos_margin_rad", b.cross_leg_pos_margin_rad, 0.0, 10.0);
         c.within("obstacle.cross_leg_vel_margin_rad_s", b.cross_leg_vel_margin_rad_s, 0.0, 1000.0);
+        c.within("obstacle.common_force_n", b.common_force_n, 0.0, 1000.0);
         let t = &self.touchdown;
         c.within("touchdown.pos_threshold_rad", t.pos_threshold_rad, 1e-6, 10.0);
         c.within("touchdown.vel_threshold_rad_s", t.vel_threshold_rad_s, 1e-6, 1000.0);

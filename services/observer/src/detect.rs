@@ -12,8 +12,11 @@
 //!   opens (`gait time < expected touchdown − lead`), has an *online* velocity residual above
 //!   5 rad/s, and both its position and velocity residuals exceed those of the other swinging
 //!   leg (the other leg of the same front or rear pair) by 0.03 rad and 5 rad/s. A disturbance
-//!   common to both legs is therefore not an obstacle. If the partner is not swinging its
-//!   residuals count as zero.
+//!   common to both legs is therefore not an obstacle — unless (beyond the paper) both front
+//!   legs' velocity residuals are over the threshold and each toe's estimated force pushes it back by
+//!   at least `common_force_n` and more than up or down: an obstacle across both toes, which
+//!   stops both at once and leaves no difference between them. Then each leg has its event. If
+//!   the partner is not swinging its residuals count as zero.
 //! - **Touchdown**: any gait, a leg with an expected touchdown `t_td`, inside the touchdown
 //!   window `[t_td − lead, t_td + late]` of gait time, whose online residual reaches either
 //!   touchdown threshold (position or velocity). The behavior keeps a swing's expected
@@ -44,6 +47,8 @@ pub struct DetectSettings {
     pub obstacle_vel: f64,
     pub cross_leg_pos: f64,
     pub cross_leg_vel: f64,
+    /// N
+    pub common_force: f64,
     pub touchdown_pos: f64,
     pub touchdown_vel: f64,
     /// s
@@ -178,9 +183,18 @@ impl Detector {
                 } else {
                     Residual::default()
                 };
-                let hit = r.vel > s.obstacle_vel
-                    && r.pos - other.pos > s.cross_leg_pos
-                    && r.vel - other.vel > s.cross_leg_vel;
+                let pushed_back = |f: Vec2| -f.x >= s.common_force && -f.x > f.y.abs();
+                let one =
+                    r.pos - other.pos > s.cross_leg_pos && r.vel - other.vel > s.cross_leg_vel;
+                // Both front legs stopped together, each toe pushed back: one obstacle across
+                // both. (The rear pair's swing meets the nosing of the riser the front pair
+                // felt, through centimetres of odometry drift: the behavior cannot tell it from
+                // a brick, and recovering from it fell.)
+                let both = leg < 2
+                    && other.vel > s.obstacle_vel
+                    && pushed_back(x.toe_force[leg])
+                    && pushed_back(x.toe_force[partner]);
+                let hit = r.vel > s.obstacle_vel && (one || both);
                 if hit && latch.may_fire(x.t_s, s.min_interval) {
                     latch.fire(x.t_s);
                     push(&mut self.queue, &mut self.dropped, x, leg, DetectionKind::Obstacle, r);
@@ -258,6 +272,7 @@ mod tests {
             obstacle_vel: 5.0,
             cross_leg_pos: 0.03,
             cross_leg_vel: 5.0,
+            common_force: 10.0,
             touchdown_pos: 0.02,
             touchdown_vel: 3.0,
             touchdown_lead: 0.02,
@@ -282,13 +297,23 @@ mod tests {
         status: &BehaviorStatus,
         online: &[Residual; 4],
     ) -> Vec<Detection> {
+        run_with_force(d, t, status, online, [Vec2::zeros(); 4])
+    }
+
+    fn run_with_force(
+        d: &mut Detector,
+        t: f64,
+        status: &BehaviorStatus,
+        online: &[Residual; 4],
+        toe_force: [Vec2; 4],
+    ) -> Vec<Detection> {
         d.step(&DetectInputs {
             t_s: t,
             seq: (t * 1e3) as u64,
             status,
             offline: None,
             online: Some(online),
-            toe_force: [Vec2::zeros(); 4],
+            toe_force,
         });
         let mut out = Vec::new();
         loop {
@@ -318,6 +343,35 @@ mod tests {
         assert_eq!((e[0].leg, e[0].kind), (3, DetectionKind::Obstacle.code()));
         // Latched for the rest of the swing.
         assert!(run(&mut d, 0.3, &bound(0.3, 0.35), &[QUIET, QUIET, QUIET, HIT]).is_empty());
+    }
+
+    /// Both front toes stopped together and pushed back (a brick across both): an obstacle on
+    /// each. Pushed up more than back (a tread met early), or the rear pair: none.
+    #[test]
+    fn a_common_hit_of_both_front_toes_pushed_back_is_an_obstacle_on_each() {
+        let mut s = bound(0.2, 0.35);
+        s.in_expected_flight = [1, 1, 0, 0];
+        s.expect_touchdown_s = [0.35, 0.35, -1.0, -1.0];
+        let both = [HIT, HIT, QUIET, QUIET];
+        let back = Vec2::new(-17.0, 12.0);
+        let up = Vec2::new(-12.0, 17.0);
+        let mut d = Detector::new(settings());
+        assert!(run_with_force(&mut d, 0.2, &s, &both, [back, up, back, back]).is_empty());
+        let e =
+            run_with_force(&mut d, 0.201, &s, &both, [back, back, Vec2::zeros(), Vec2::zeros()]);
+        let got: Vec<_> = e.iter().map(|e| (e.leg, e.kind)).collect();
+        assert_eq!(
+            got,
+            vec![(0, DetectionKind::Obstacle.code()), (1, DetectionKind::Obstacle.code())]
+        );
+        // Under the force threshold: none.
+        let mut d = Detector::new(settings());
+        let weak = Vec2::new(-9.0, 1.0);
+        assert!(run_with_force(&mut d, 0.2, &s, &both, [weak, weak, weak, weak]).is_empty());
+        // The rear pair's common hit stays none, pushed back or not.
+        let mut d = Detector::new(settings());
+        let rear = [QUIET, QUIET, HIT, HIT];
+        assert!(run_with_force(&mut d, 0.2, &bound(0.2, 0.35), &rear, [back; 4]).is_empty());
     }
 
     #[test]

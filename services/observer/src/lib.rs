@@ -137,6 +137,7 @@ impl Observer {
             obstacle_vel: config.obstacle.vel_threshold_rad_s,
             cross_leg_pos: config.obstacle.cross_leg_pos_margin_rad,
             cross_leg_vel: config.obstacle.cross_leg_vel_margin_rad_s,
+            common_force: config.obstacle.common_force_n,
             touchdown_pos: t.pos_threshold_rad,
             touchdown_vel: t.vel_threshold_rad_s,
             touchdown_lead: t.lead_ms * 1e-3,
