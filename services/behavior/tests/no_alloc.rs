@@ -74,8 +74,11 @@ fn a_whole_climb_allocates_nothing_in_step() {
         match mode {
             // The first stair contact of a front leg on the floor: the front bound.
             Mode::Trot if mode_ms == 100 => kind_leg = Some((DetectionKind::Stair, Leg::FrontLeft)),
-            // Obstacles on a front leg through the front bound until one is in its swing.
+            // Obstacles on a front leg through the front bound until one is in its swing, the
+            // toe 10 cm past the riser the front-left one felt (at the felt riser it would be
+            // the riser's nosing, which starts no recovery).
             Mode::BoundFront if !recovered => {
+                toe_x = 0.10;
                 kind_leg = Some((DetectionKind::Obstacle, Leg::FrontRight));
             }
             // Once, a toe stopped behind its hip (the elevator reflex); then rear-leg risers.
