@@ -10,7 +10,8 @@
 //!   window) → **bound the front pair** onto the tread, the rear pair pushing for normal force
 //!   ([`bound`], III.B) → **bound the rear pair** likewise;
 //! - an **obstacle** detection on a swinging leg during a bound → **recover** (III.C): that leg
-//!   retracts and steps onto it while the other diagonal extends;
+//!   retracts and steps onto it while the other diagonal extends (both front legs, for an
+//!   obstacle across both; none, with the toe at the felt face of the riser being climbed);
 //! - after a bound cycle, a level pitch (IMU, `climb.level_pitch_deg`) means the top is reached
 //!   → **exit**: trot on `climb.exit_cycles` cycles and stand (**done**, III.E); otherwise
 //!   **tread trot** (III.D) with the triangle rotated to the stair slope, at least
