@@ -191,15 +191,15 @@ impl Bound {
             return false;
         }
         let side = leg.index() % 2;
-        let common = match (self.recovery[side], self.recovery[1 - side]) {
+        let starts = match (self.recovery[side], self.recovery[1 - side]) {
             (None, None) => true,
             (None, Some(other)) => t - other.start <= COMMON_HIT_S,
             (Some(_), _) => false,
         };
-        if common {
+        if starts {
             self.recovery[side] = Some(Recovery { leg, start: t, from: current, hit });
         }
-        common
+        starts
     }
 
     /// Whether the bounding pair's swing ended within the cycle before bound time `t` (the

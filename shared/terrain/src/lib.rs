@@ -179,9 +179,14 @@ impl Terrain {
 
     /// Height of the tread `leg`'s pair stands on, m.
     fn ground(&self, leg: usize) -> f64 {
-        match self.on[pair(leg)] {
-            0 => 0.0,
-            k => self.steps[k - 1].tread_z.value().unwrap_or(0.0),
+        self.tread_height(self.on[pair(leg)]).unwrap_or(0.0)
+    }
+
+    /// Height of tread `k` (0: the floor), m; `None` while it was never measured.
+    fn tread_height(&self, k: usize) -> Option<f64> {
+        match k {
+            0 => Some(0.0),
+            k => self.steps.get(k - 1)?.tread_z.value(),
         }
     }
 
@@ -234,13 +239,12 @@ impl Terrain {
     /// [`Self::riser_contact`]) stands more than half a rise below the tread its pair is
     /// believed on. False on the floor or while that tread's height is unknown.
     pub fn below_tread(&self, leg: usize, toes: &[Vec2; 4], load: &[f64; 4], pitch: f64) -> bool {
-        let Some(k) = self.on[pair(leg)].checked_sub(1) else {
+        let on = self.on[pair(leg)];
+        if on == 0 {
             return false;
-        };
-        let below = if k == 0 { 0.0 } else { self.steps[k - 1].tread_z.value().unwrap_or(0.0) };
-        self.steps[k]
-            .tread_z
-            .value()
+        }
+        let below = self.tread_height(on - 1).unwrap_or(0.0);
+        self.tread_height(on)
             .is_some_and(|tread| self.toe_z(leg, toes, load, pitch) < tread - 0.5 * (tread - below))
     }
 
