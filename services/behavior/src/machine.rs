@@ -140,6 +140,8 @@ pub struct Behavior {
     params: LegParams,
     climb: ClimbConfig,
     ground: Trot,
+    /// The stair rule's offline residual threshold (`stair_detection.threshold_rad`), rad.
+    stair_threshold: f64,
     tread: Trot,
     /// The free-swing ramp, for [`Task::FreeSwingRamp`].
     ramp: Option<SpeedRamp>,
@@ -210,6 +212,7 @@ impl Behavior {
         Ok(Self {
             params,
             climb: gait.climb,
+            stair_threshold: gait.stair_detection.threshold_rad,
             ground,
             tread: Trot::tread(gait, &params)?,
             ramp,
@@ -415,7 +418,15 @@ impl Behavior {
             Mode::Trot => {
                 if let Some((DetectionKind::Stair, leg)) = det {
                     self.terrain.riser_contact(leg.index(), toes, &self.load, pitch);
-                    if leg.index() < 2 {
+                    // A riser felt by the toe's force alone (the event's residual at or under
+                    // the threshold) is known to the terrain, but the bound waits for the
+                    // paper's residual event: of the same contact a few ms later, or, for a
+                    // toe that met the riser's foot as it landed, of the partner's swing, the
+                    // hips then nearer the riser. Bounding on the force alone took the survey's
+                    // bare climbs from 248 to 241 of 320 (docs/results.md §The riser felt as
+                    // the toe lands).
+                    let swung = detection.is_some_and(|d| d.r_pos > self.stair_threshold);
+                    if leg.index() < 2 && swung {
                         self.start_bound(t, Pair::Front, ChangeReason::StairContact, Some(leg));
                     }
                 }

@@ -50,10 +50,12 @@ fn state_ahead(
     s
 }
 
+/// A detection with its residual over the stair rule's threshold (the paper's event).
 fn detection(kind: DetectionKind, leg: Leg, total: u64, t: f64) -> Residuals {
     Residuals {
         detection: Detection {
             t_s: t,
+            r_pos: 0.06,
             leg: leg.index() as u8,
             kind: kind.code(),
             ..Detection::default()
@@ -92,8 +94,14 @@ fn stands_then_trots_and_a_front_stair_contact_starts_the_front_bound() {
         0,
     );
     assert!(out.change.is_none());
-    let stair = detection(DetectionKind::Stair, Leg::FrontRight, 3, 0.7);
-    let out = b.step(&state(&robot, &gait, ms + 2), &stair, 0);
+    // A riser felt by the toe's force alone (the residual under the threshold) waits for the
+    // residual's event.
+    let mut felt = detection(DetectionKind::Stair, Leg::FrontLeft, 3, 0.65);
+    felt.detection.r_pos = 0.01;
+    let out = b.step(&state(&robot, &gait, ms + 2), &felt, 0);
+    assert!(out.change.is_none());
+    let stair = detection(DetectionKind::Stair, Leg::FrontRight, 4, 0.7);
+    let out = b.step(&state(&robot, &gait, ms + 3), &stair, 0);
     let change = out.change.expect("the stair starts the bound");
     assert_eq!(
         (change.to, change.leg, change.reason),
@@ -101,7 +109,7 @@ fn stands_then_trots_and_a_front_stair_contact_starts_the_front_bound() {
     );
     assert_eq!(out.status.gait(), Some(GaitId::Bound));
     // The same count again is not a new detection.
-    let out = b.step(&state(&robot, &gait, ms + 3), &stair, 0);
+    let out = b.step(&state(&robot, &gait, ms + 4), &stair, 0);
     assert!(out.change.is_none());
     assert_eq!(b.mode(), Mode::BoundFront);
 }

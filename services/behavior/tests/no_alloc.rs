@@ -47,7 +47,13 @@ fn state(robot: &RobotConfig, gait: &GaitConfig, ms: u64, front_right_x: f64) ->
 
 fn detection(kind: DetectionKind, leg: Leg, total: u64) -> Residuals {
     Residuals {
-        detection: Detection { leg: leg.index() as u8, kind: kind.code(), ..Detection::default() },
+        // The residual over the stair rule's threshold: the paper's event.
+        detection: Detection {
+            leg: leg.index() as u8,
+            kind: kind.code(),
+            r_pos: 0.06,
+            ..Detection::default()
+        },
         detections_total: total,
         ..Residuals::default()
     }

@@ -8,6 +8,13 @@
 //!   `min_force_n` and more than up (`−Fx ≥ backward_ratio·|Fz|`): a riser stops the toe's way forward, a tread met early (the
 //!   body lower than the gait expects) stops its way down, and the residual alone cannot tell
 //!   them apart late in the swing.
+//! - **Stair, felt by force alone** (beyond the paper; the ground trot's front legs): in the same
+//!   window, a toe pushed back by at least `force_alone_n` (and by `backward_ratio` more than
+//!   up or down) whose residual is still at or under the threshold. A toe that meets the
+//!   riser's foot as it lands is stopped a few millimetres short, and its residual never
+//!   reaches the threshold; a toe met mid-swing is felt so a few ms before its residual
+//!   rises. The event carries that sub-threshold residual, which is how a reader tells it from
+//!   the paper's; the paper's rule has its own latch and still fires for the same contact.
 //! - **Obstacle**: during a bound, a leg in its expected flight, before its touchdown window
 //!   opens (`gait time < expected touchdown − lead`), has an *online* velocity residual above
 //!   5 rad/s, and both its position and velocity residuals exceed those of the other swinging
@@ -116,6 +123,8 @@ const TOUCHDOWN: usize = 2;
 pub struct Detector {
     settings: DetectSettings,
     latches: [[Latch; 3]; 4],
+    /// Each leg's latch of the stair rule's force-alone path.
+    felt: [Latch; 4],
     queue: Ring<Detection, QUEUE_LEN>,
     latest: Detection,
     published: u64,
@@ -127,6 +136,7 @@ impl Detector {
         Self {
             settings,
             latches: [[Latch::default(); 3]; 4],
+            felt: [Latch::default(); 4],
             queue: Ring::new(Detection::default()),
             latest: Detection::default(),
             published: 0,
@@ -150,18 +160,30 @@ impl Detector {
                 Some(GaitId::TreadTrot) => s.stair.tread_window.contains(st.phase[leg]),
                 _ => false,
             };
-            let latch = &mut self.latches[leg][STAIR];
-            latch.update(in_window, 0);
+            self.latches[leg][STAIR].update(in_window, 0);
+            self.felt[leg].update(in_window, 0);
             if let (true, Some(off)) = (in_window, x.offline) {
                 let r = off[leg];
                 let f = x.toe_force[leg];
                 let pushed_back =
                     -f.x >= s.stair.backward_ratio * f.y.abs() && -f.x >= s.stair.min_force_n;
+                let (stair, felt) = (&mut self.latches[leg][STAIR], &mut self.felt[leg]);
                 if r.pos > s.stair.threshold_rad
                     && pushed_back
-                    && latch.may_fire(x.t_s, s.min_interval)
+                    && stair.may_fire(x.t_s, s.min_interval)
                 {
-                    latch.fire(x.t_s);
+                    stair.fire(x.t_s);
+                    push(&mut self.queue, &mut self.dropped, x, leg, DetectionKind::Stair, r);
+                } else if gait == Some(GaitId::GroundTrot)
+                    && leg < 2
+                    && s.stair.force_alone_n > 0.0
+                    && r.pos <= s.stair.threshold_rad
+                    && -f.x >= s.stair.force_alone_n
+                    && pushed_back
+                    && !stair.fired
+                    && felt.may_fire(x.t_s, s.min_interval)
+                {
+                    felt.fire(x.t_s);
                     push(&mut self.queue, &mut self.dropped, x, leg, DetectionKind::Stair, r);
                 }
             }
@@ -268,6 +290,7 @@ mod tests {
                 threshold_rad: 0.05,
                 backward_ratio: 1.1,
                 min_force_n: 5.0,
+                force_alone_n: 0.0,
             },
             obstacle_vel: 5.0,
             cross_leg_pos: 0.03,
@@ -442,6 +465,47 @@ mod tests {
         let mut d = Detector::new(settings());
         d.step(&inputs(&s, &off));
         assert_eq!(d.publish().1, 0, "outside the tread window");
+    }
+
+    #[test]
+    fn stair_felt_by_force_alone_then_by_the_residual() {
+        let mut d = Detector::new(DetectSettings {
+            stair: StairDetection { force_alone_n: 8.0, ..settings().stair },
+            ..settings()
+        });
+        let mut s = BehaviorStatus { gait: GaitId::GroundTrot.code(), ..Default::default() };
+        s.phase = [0.55; 4];
+        let low = [Residual { pos: 0.01, vel: 0.5 }; 4];
+        // The riser's foot met as the toe lands: pushed back 9.8 N, 7.9 N up.
+        let riser = [Vec2::new(-9.8, 7.9); 4];
+        d.step(&DetectInputs { toe_force: riser, ..inputs(&s, &low) });
+        let (e, n) = d.publish();
+        assert_eq!((e.leg, e.kind, e.r_pos, n), (0, DetectionKind::Stair.code(), 0.01, 1));
+        let (e, n) = d.publish();
+        assert_eq!((e.leg, n), (1, 2), "front legs only");
+        assert_eq!(d.publish().1, 2);
+        // Once per window; the residual's own event still comes.
+        d.step(&DetectInputs { t_s: 1.06, toe_force: riser, ..inputs(&s, &low) });
+        assert_eq!(d.publish().1, 2);
+        let high = [Residual { pos: 0.06, vel: 0.5 }; 4];
+        d.step(&DetectInputs { t_s: 1.07, toe_force: riser, ..inputs(&s, &high) });
+        let (e, n) = d.publish();
+        assert_eq!((e.leg, e.r_pos, n), (0, 0.06, 3));
+        // The floor pushes up more than back; too weak a push; the tread trot; off at 0.
+        for (force, gait, alone) in [
+            (Vec2::new(-9.0, 16.0), GaitId::GroundTrot, 8.0),
+            (Vec2::new(-7.0, 1.0), GaitId::GroundTrot, 8.0),
+            (Vec2::new(-9.8, 7.9), GaitId::TreadTrot, 8.0),
+            (Vec2::new(-9.8, 7.9), GaitId::GroundTrot, 0.0),
+        ] {
+            let mut d = Detector::new(DetectSettings {
+                stair: StairDetection { force_alone_n: alone, ..settings().stair },
+                ..settings()
+            });
+            let s = BehaviorStatus { gait: gait.code(), phase: [0.55; 4], ..Default::default() };
+            d.step(&DetectInputs { toe_force: [force; 4], ..inputs(&s, &low) });
+            assert_eq!(d.publish().1, 0, "{force:?} {gait:?} {alone}");
+        }
     }
 
     /// A sample at t = 1 s with the toes pushed straight back (a riser).

@@ -107,6 +107,9 @@ pub struct StairDetectionConfig {
     /// ...and by at least this much, N (a riser stops a toe with a force; a swing slightly off
     /// its reference does not).
     pub min_force_n: f64,
+    /// A toe pushed back this hard (and by `backward_ratio` more than up or down) flags a
+    /// stair with its residual still under `threshold_rad`, N; 0: off.
+    pub force_alone_n: f64,
 }
 
 impl TrotConfig {
@@ -174,6 +177,7 @@ impl Validate for GaitConfig {
         c.within("stair_detection.threshold_rad", s.threshold_rad, 1e-6, 1.0);
         c.within("stair_detection.backward_ratio", s.backward_ratio, 0.0, 100.0);
         c.within("stair_detection.min_force_n", s.min_force_n, 0.0, 1000.0);
+        c.within("stair_detection.force_alone_n", s.force_alone_n, 0.0, 1000.0);
         let t = &self.tread_trot;
         let (lift_off, touchdown) =
             (t.stance_back_ms, t.stance_back_ms + t.swing_up_ms + t.swing_down_ms);

@@ -224,6 +224,8 @@ pub struct StairDetection {
     pub backward_ratio: f64,
     /// ...and by at least this much, N.
     pub min_force_n: f64,
+    /// Pushed back this hard, N, the residual need not reach `threshold_rad`; 0: off.
+    pub force_alone_n: f64,
 }
 
 /// Both trots and the stair detection rule, built once from `config/gait.toml`.
@@ -254,6 +256,7 @@ impl Gaits {
             threshold_rad: s.threshold_rad,
             backward_ratio: s.backward_ratio,
             min_force_n: s.min_force_n,
+            force_alone_n: s.force_alone_n,
         };
         Ok(Self { ground, tread, stair })
     }
