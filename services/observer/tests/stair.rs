@@ -75,23 +75,31 @@ fn free_air_trot_is_no_stair() {
 fn toe_blocked_by_a_riser_inside_the_window_is_a_stair() {
     let o = trot(&riser, 1);
     show("riser", &o);
-    // The front-left toe meets the riser on its way down.
-    assert_eq!(o.events.len(), 1, "{:?}", o.events);
-    let d = o.events[0];
-    assert_eq!(d.leg, 0);
-    let phase_ms = (d.t_s - APPEAR) * 1e3;
-    assert!((400.0..495.0).contains(&phase_ms), "detected {phase_ms} ms into the cycle");
-    assert!(d.r_pos > 0.05);
+    // The front-left toe meets the riser on its way down: felt first by its force alone (the
+    // residual still under the threshold), then by the paper's residual rule.
+    assert_eq!(o.events.len(), 2, "{:?}", o.events);
+    let [felt, d] = [o.events[0], o.events[1]];
+    assert!(felt.r_pos <= 0.05 && d.r_pos > 0.05, "{:?}", o.events);
+    assert!(felt.t_s < d.t_s);
+    for e in [felt, d] {
+        assert_eq!(e.leg, 0);
+        let phase_ms = (e.t_s - APPEAR) * 1e3;
+        assert!((400.0..495.0).contains(&phase_ms), "detected {phase_ms} ms into the cycle");
+    }
 }
 
 #[test]
 fn a_riser_that_stays_gives_one_event_per_cycle() {
     let o = trot(&riser, 3);
     show("riser, three cycles", &o);
-    let front: Vec<_> = o.events.iter().filter(|d| d.leg == 0).collect();
-    assert!(!front.is_empty() && front.len() <= 3, "{:?}", o.events);
-    for pair in front.windows(2) {
-        assert!(pair[1].t_s - pair[0].t_s > 0.7, "{pair:?}");
+    // Each of the two rules, the paper's residual and the force alone, at most once a cycle.
+    for paper in [true, false] {
+        let front: Vec<_> =
+            o.events.iter().filter(|d| d.leg == 0 && (d.r_pos > 0.05) == paper).collect();
+        assert!(!front.is_empty() && front.len() <= 3, "{:?}", o.events);
+        for pair in front.windows(2) {
+            assert!(pair[1].t_s - pair[0].t_s > 0.7, "{pair:?}");
+        }
     }
 }
 

@@ -431,15 +431,20 @@ fn of_kind(d: &[Detection], kind: DetectionKind) -> Vec<Detection> {
 #[test]
 fn a_brick_in_the_swing_path_during_the_ground_trot_is_a_stair_on_that_leg_only() {
     let d = swing(vec![brick()], false);
-    let stairs = of_kind(&d, DetectionKind::Stair);
+    let (paper, felt): (Vec<_>, Vec<_>) =
+        of_kind(&d, DetectionKind::Stair).into_iter().partition(|e| e.r_pos > 0.05);
     // Once per swing of the front-right leg after the offline residuals start (0.2 s): its
-    // swings come down at 0.9, 1.7 and 2.5 s.
-    assert_eq!(stairs.len(), 3, "{d:?}");
-    for e in &stairs {
+    // swings come down at 0.9, 1.7 and 2.5 s. Each hit is felt by its force alone first, a
+    // few ms before the paper's residual rule.
+    assert_eq!(paper.len(), 3, "{d:?}");
+    assert_eq!(felt.len(), 3, "{d:?}");
+    for (f, e) in felt.iter().zip(&paper) {
+        assert!(f.t_s < e.t_s && e.t_s - f.t_s < 0.02, "{f:?} {e:?}");
+    }
+    for e in paper.iter().chain(&felt) {
         assert_eq!(e.leg, 1, "{e:?}");
         let phase_ms = ((e.t_s / 0.8 + 0.5).fract()) * 800.0;
         assert!((400.0..495.0).contains(&phase_ms), "{e:?} at {phase_ms} ms of the cycle");
-        assert!(e.r_pos > 0.05);
     }
     assert!(of_kind(&d, DetectionKind::Obstacle).is_empty(), "no bound, no obstacle: {d:?}");
 }
