@@ -8,7 +8,9 @@ use proprio_bus::{
     Mode, Residuals, State, TerrainEstimate, TERRAIN_STEPS,
 };
 use proprio_config::RobotConfig;
-use proprio_gait::{ClimbConfig, GaitConfig, GaitError, Leg, RampError, SpeedRamp, Trot};
+use proprio_gait::{
+    ClimbConfig, GaitConfig, GaitError, Gaits, Leg, RampError, SpeedRamp, StairDetection, Trot,
+};
 use proprio_model::{leg_to_level, LegKinematics, LegParams, Vec2};
 use proprio_terrain::{Proprioception, Terrain};
 use proprio_wire::Status;
@@ -140,8 +142,8 @@ pub struct Behavior {
     params: LegParams,
     climb: ClimbConfig,
     ground: Trot,
-    /// The stair rule's offline residual threshold (`stair_detection.threshold_rad`), rad.
-    stair_threshold: f64,
+    /// The stair rule (`[stair_detection]`): which of its events are the paper's.
+    stair: StairDetection,
     tread: Trot,
     /// The free-swing ramp, for [`Task::FreeSwingRamp`].
     ramp: Option<SpeedRamp>,
@@ -202,7 +204,7 @@ impl Behavior {
     pub fn new(robot: &RobotConfig, gait: &GaitConfig, task: Task) -> Result<Self, BehaviorError> {
         let params = robot.leg_params();
         let stand = Vec2::new(0.0, -gait.climb.stand_depth);
-        let ground = Trot::ground(gait, &params)?;
+        let Gaits { ground, tread, stair } = Gaits::new(gait, &params)?;
         let ramp = match task {
             Task::Climb => None,
             Task::FreeSwingRamp { from_strides_per_s, to_strides_per_s, ramp_s } => {
@@ -212,9 +214,9 @@ impl Behavior {
         Ok(Self {
             params,
             climb: gait.climb,
-            stair_threshold: gait.stair_detection.threshold_rad,
+            stair,
             ground,
-            tread: Trot::tread(gait, &params)?,
+            tread,
             ramp,
             mode: Mode::Stand,
             t0_us: None,
@@ -425,7 +427,7 @@ impl Behavior {
                     // hips then nearer the riser. Bounding on the force alone took the survey's
                     // bare climbs from 248 to 241 of 320 (docs/results.md §The riser felt as
                     // the toe lands).
-                    let swung = detection.is_some_and(|d| d.r_pos > self.stair_threshold);
+                    let swung = detection.is_some_and(|d| self.stair.residual_over(d.r_pos));
                     if leg.index() < 2 && swung {
                         self.start_bound(t, Pair::Front, ChangeReason::StairContact, Some(leg));
                     }

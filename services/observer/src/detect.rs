@@ -168,7 +168,7 @@ impl Detector {
                 let pushed_back =
                     -f.x >= s.stair.backward_ratio * f.y.abs() && -f.x >= s.stair.min_force_n;
                 let (stair, felt) = (&mut self.latches[leg][STAIR], &mut self.felt[leg]);
-                if r.pos > s.stair.threshold_rad
+                if s.stair.residual_over(r.pos)
                     && pushed_back
                     && stair.may_fire(x.t_s, s.min_interval)
                 {
@@ -177,7 +177,7 @@ impl Detector {
                 } else if gait == Some(GaitId::GroundTrot)
                     && leg < 2
                     && s.stair.force_alone_n > 0.0
-                    && r.pos <= s.stair.threshold_rad
+                    && !s.stair.residual_over(r.pos)
                     && -f.x >= s.stair.force_alone_n
                     && pushed_back
                     && !stair.fired

@@ -228,6 +228,14 @@ pub struct StairDetection {
     pub force_alone_n: f64,
 }
 
+impl StairDetection {
+    /// Whether an offline position residual `r_pos` (rad) is over the paper's threshold: the
+    /// stair rule's residual test, and what tells its event from one felt by force alone.
+    pub fn residual_over(&self, r_pos: f64) -> bool {
+        r_pos > self.threshold_rad
+    }
+}
+
 /// Both trots and the stair detection rule, built once from `config/gait.toml`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Gaits {

@@ -4,29 +4,19 @@
 //!
 //! `cargo run --release -p proprio-lockstep --example leg_trace -- SCENARIO LEG T0 T1`
 
-use proprio_behavior::Task;
-use proprio_gateway::Limits;
-use proprio_lockstep::{Harness, Runtime};
+mod support;
+
 use proprio_sim::Scenario;
 use std::error::Error;
 
 fn main() -> Result<(), Box<dyn Error>> {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let usage = "usage: leg_trace SCENARIO LEG T0 T1";
-    let config = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../config");
     let scenario = Scenario::load(args.first().ok_or(usage)?)?;
     let leg: usize = args.get(1).ok_or(usage)?.parse()?;
     let t0: f64 = args.get(2).ok_or(usage)?.parse()?;
     let t1: f64 = args.get(3).ok_or(usage)?.parse()?;
-    let robot = proprio_config::load(config.join("robot.toml"))?;
-    let runtime = Runtime::new(
-        &robot,
-        &proprio_config::load(config.join("observer.toml"))?,
-        &proprio_config::load(config.join("gait.toml"))?,
-        Task::Climb,
-    )?;
-    let limits = Limits::for_robot(&robot, 5.0, 30.0);
-    let mut h = Harness::new(&robot, &scenario, None, limits, runtime)?;
+    let mut h = support::climb(&scenario, &support::config_dir().join("gait.toml"))?;
     println!("t\tmode\tphase\toff_rpos\ton_rpos\ton_rvel\tFx_leg\tFz_leg\ttoe_x\ttoe_z\tcontact");
     while h.world().time_s() < t1 && h.world().fell().is_none() {
         h.step();

@@ -4,27 +4,17 @@
 //!
 //! `cargo run --release -p proprio-lockstep --example trace -- SCENARIO [GAIT] [EVERY_MS]`
 
-use proprio_behavior::Task;
-use proprio_gateway::Limits;
-use proprio_lockstep::{Harness, Runtime};
+mod support;
+
 use proprio_sim::Scenario;
 use std::error::Error;
 
 fn main() -> Result<(), Box<dyn Error>> {
     let args: Vec<String> = std::env::args().skip(1).collect();
-    let config = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../config");
     let scenario = Scenario::load(args.first().ok_or("usage: trace SCENARIO [GAIT] [EVERY_MS]")?)?;
-    let gait = args.get(1).map_or(config.join("gait.toml"), Into::into);
+    let gait = args.get(1).map_or(support::config_dir().join("gait.toml"), Into::into);
     let every: u64 = args.get(2).map_or(Ok(10), |s| s.parse())?;
-    let robot = proprio_config::load(config.join("robot.toml"))?;
-    let runtime = Runtime::new(
-        &robot,
-        &proprio_config::load(config.join("observer.toml"))?,
-        &proprio_config::load(gait)?,
-        Task::Climb,
-    )?;
-    let limits = Limits::for_robot(&robot, 5.0, 30.0);
-    let mut h = Harness::new(&robot, &scenario, None, limits, runtime)?;
+    let mut h = support::climb(&scenario, &gait)?;
     println!("t\tmode\tx\tz\tpitch_deg\tvx\ttoes(x,z,contact)\tbody_contact");
     let ticks = (scenario.run.duration_s * 1000.0) as u64;
     let mut final_at = None;
