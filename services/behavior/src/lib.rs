@@ -25,7 +25,8 @@
 //!   the paper) so that it steps over it.
 //!
 //! On the stairs, a standing leg whose toe carries no load reaches deeper ([`footing`]): a foot
-//! on an obstacle holds its side up, and its partner would stand in the air. The rear pair
+//! on an obstacle holds its side up, and its partner would stand in the air; a landing cuts that
+//! extra to the ground the toe found (`climb.footing.landing_margin`). The rear pair
 //! stands `climb.rear_deeper` deeper, blended with `climb.rear_deeper_tau_ms`, while the front
 //! pair is two treads above it as felt, or one above in a tread trot that met no riser for
 //! `climb.rear_deeper_after_ms` (the top), so that the body's back clears the rear's riser.

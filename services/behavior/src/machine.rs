@@ -190,6 +190,9 @@ pub struct Behavior {
     terrain: Terrain,
     /// Each toe's vertical load in the last cycle (level frame), N.
     load: [f64; 4],
+    /// Each toe's target height in the last cycle without the footing's extra depth (level
+    /// frame), m: how far below it the toe found the ground is what the footing keeps.
+    nominal_y: [f64; 4],
     /// Which legs were not in an expected flight in the last cycle: the toes on the ground,
     /// a bound's pushing pair included (what the odometry trusts, when loaded).
     grounded: [bool; 4],
@@ -241,6 +244,7 @@ impl Behavior {
             level_since: None,
             terrain: Terrain::new(robot.body.hip_x),
             load: [0.0; 4],
+            nominal_y: [-gait.climb.stand_depth; 4],
             grounded: [true; 4],
             terrain_published: 0,
             terrain_seq: 0,
@@ -308,7 +312,7 @@ impl Behavior {
         }
         self.transitions(t, pitch, detection, &toes);
         self.update_posture(pitch, t - self.mode_start);
-        self.update_footing(t);
+        self.update_footing(t, &toes);
 
         self.seq += 1;
         let mut status = BehaviorStatus {
@@ -363,6 +367,7 @@ impl Behavior {
             status.kp = target.gains.kp;
             status.kd = target.gains.kd;
             self.last_toe[l] = toe;
+            self.nominal_y[l] = target.toe.y + self.footing.extra(leg);
         }
         let terrain = self.terrain_message(state.board_time_us, now_ns);
         Output { command, status, change: self.pending.take(), terrain }
@@ -601,12 +606,13 @@ impl Behavior {
 
     /// The footing on the stairs (see [`crate::footing`]) from the momentum observer's toe
     /// loads (the momentum observer's, [`Self::load`]); off them, back to none.
-    fn update_footing(&mut self, t: f64) {
+    fn update_footing(&mut self, t: f64, toes: &[Vec2; 4]) {
         let dt = (t - self.last_t).clamp(0.0, 0.01);
         self.last_t = t;
         let on_stairs = self.on_stairs();
         if on_stairs {
-            self.footing.step(dt, self.standing, self.load);
+            let found = std::array::from_fn(|l| self.nominal_y[l] - toes[l].y);
+            self.footing.step(dt, self.standing, self.load, found);
         } else {
             self.footing.relax(dt);
         }

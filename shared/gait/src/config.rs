@@ -261,6 +261,7 @@ impl Validate for ClimbConfig {
         c.within("climb.footing.reach_rate", f.reach_rate, 0.0, 5.0);
         c.within("climb.footing.relax_rate", f.relax_rate, 0.0, 5.0);
         c.within("climb.footing.max_extra", f.max_extra, 0.0, 0.15);
+        c.within("climb.footing.landing_margin", f.landing_margin, 0.0, 0.15);
     }
 }
 
@@ -465,7 +466,9 @@ impl BoundConfig {
 /// `min_load_n` (the momentum observer's estimate, level frame) for longer than `grace_ms`
 /// reaches deeper at `reach_rate` m/s, at most `max_extra` m below its target; once loaded it
 /// comes back at `relax_rate` m/s. A foot on an obstacle holds its side of the body up, and
-/// its partner would otherwise stand in the air.
+/// its partner would otherwise stand in the air. In a stance's first loaded cycle the extra is
+/// cut to how far below its target without it the toe found the ground, plus `landing_margin`
+/// m: what a leg reached for before a swing is not the ground it lands on.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct FootingConfig {
@@ -474,6 +477,7 @@ pub struct FootingConfig {
     pub reach_rate: f64,
     pub relax_rate: f64,
     pub max_extra: f64,
+    pub landing_margin: f64,
 }
 
 /// Obstacle recovery: the leg that hit retracts and swings over it while the other diagonal
