@@ -296,16 +296,18 @@ impl Behavior {
             let th = Vec2::from(state.leg(l).theta);
             leg_to_level(LegKinematics::new(&self.params, th).toe, pitch)
         });
-        self.load = std::array::from_fn(|l| {
-            let f = Vec2::from(leg_pair(&residuals.toe_force, l));
-            leg_to_level(f, pitch).y
+        let force: [Vec2; 4] = std::array::from_fn(|l| {
+            leg_to_level(Vec2::from(leg_pair(&residuals.toe_force, l)), pitch)
         });
+        self.load = force.map(|f| f.y);
         self.terrain.step(&Proprioception {
             dt: (t - self.last_t).clamp(0.0, 0.01),
             toes,
             pitch,
             standing: self.grounded,
             load: self.load,
+            traction: force.map(|f| f.x),
+            trotting: matches!(self.mode, Mode::Trot | Mode::TreadTrot | Mode::Exit),
         });
         if self.mode == Mode::TreadTrot {
             self.terrain.walked_up(&toes, &self.load, &self.grounded, pitch);
@@ -396,8 +398,8 @@ impl Behavior {
         for i in 0..steps {
             let Some(s) = self.terrain.raw_step(i + 1) else { break };
             let nan = |v: Option<f64>| v.unwrap_or(f64::NAN);
-            m.riser_x[i] = nan(s.riser_x.value());
-            m.riser_x_sd[i] = nan(s.riser_x.sd());
+            m.riser_x[i] = nan(s.face().value());
+            m.riser_x_sd[i] = nan(s.face().sd());
             m.tread_z[i] = nan(s.tread_z.value());
             m.tread_z_sd[i] = nan(s.tread_z.sd());
         }

@@ -9,15 +9,21 @@
 //! ahead of the hip along the ground, y up, origin on the hip axis).
 //!
 //! Four measurements, each in one place here:
-//! - **Leg odometry** ([`Terrain::step`]): a standing, loaded toe does not move in the world,
-//!   so the body's centre moves by minus the motion of the toe relative to it (the toe in the
-//!   level frame plus its hip's `±hip_x·cos(pitch)`), averaged over the toes
-//!   that stood in this cycle and the last.
+//! - **Leg odometry** ([`Terrain::step`]): a standing, loaded toe that grips does not move in
+//!   the world, so the body's centre moves by minus the motion of the toe relative to it (the
+//!   toe in the level frame plus its hip's `±hip_x·cos(pitch)`). Of the toes that stood in
+//!   this cycle and the last, the one with the least traction ratio |Fx|/Fz (the momentum
+//!   observer's toe force) is taken: a toe slides once that ratio reaches the friction
+//!   coefficient, and on the stairs a front toe landed near a nosing slides back several
+//!   centimetres while it carries load. In a trot's flight (no toe standing) the body keeps the
+//!   mean velocity of the last supported cycles ([`CARRY_CYCLES`]), as a ballistic body does.
 //! - **A riser contact** ([`Terrain::riser_contact`], a stair detection): the toe stopped by the
 //!   riser face; the face stands one toe radius ahead of the toe's centre. A leg feels the
 //!   riser of the step after the one its pair stands on, unless its toe is more than half a
 //!   rise below that pair's tread: then the pair slid back off the nosing and met the riser of
 //!   the tread it left.
+//!   The face is where the front pair felt it; the rear pair's contacts, a tread and a half of
+//!   odometry later, count only where the front pair felt none ([`Step::face`]).
 //! - **A landing** ([`Terrain::landed`], a bound's end): the pair's toes stand on the next
 //!   tread. Its height is the body's height, taken from the *other* pair (on ground already
 //!   known: the floor is 0), plus the hip offset `±hip_x·sin(pitch)` and the toe's depth. A
@@ -46,6 +52,24 @@ pub const SAME_LEVEL_M: f64 = 0.04;
 /// The spread assumed for a single measurement, m: its uncertainty while it is alone, and the
 /// floor of the sample spread after (a few samples can agree by chance).
 pub const PRIOR_SD_M: f64 = 0.02;
+/// Standing toes whose traction ratio |Fx|/Fz is within this of the least are averaged in leg
+/// odometry. Toes that all slide, as when the trot's start moves the front toes ahead and the
+/// rear ones back, all stand at the friction coefficient, and their mean cancels; one slipping
+/// toe among gripping ones stands far above them (on the simulated stairs a front toe landed
+/// near a nosing slides back at 0.5-1.0 while the rear ones grip at 0.1-0.3). The least alone
+/// moved the felt first riser 4.5 cm ahead on such a start; 0.03-0.2 did as well as 0.1 over
+/// ten survey cases' 2 s windows.
+pub const GRIP_MARGIN: f64 = 0.1;
+/// A flight (no toe standing) carries the body's mean velocity over this many supported cycles
+/// before it, 60 ms at the loop's 1 kHz: the body's horizontal velocity does not change in the
+/// air. On the simulated tread trot, which flies for about 0.1 s twice a stride, the body's
+/// displacement over 2 s windows of ten survey cases was within 1 cm of the truth in 50 % of
+/// windows against 19 % with nothing carried (30 cycles 46 %, 100 34 %: the velocity of the
+/// push's end, or of the whole stance, is not the flight's).
+pub const CARRY_CYCLES: usize = 60;
+/// A flight longer than this carries nothing further, s: the trot's flights last about 0.1 s,
+/// and a body with no toe loaded for longer is lying on something, not flying.
+pub const MAX_FLIGHT_S: f64 = 0.25;
 /// Below this load a standing toe is not trusted, N: a toe meant to stand carries 10–30 N once
 /// on the ground, and a few newtons while it touches down or lifts off.
 pub const MIN_LOAD_N: f64 = 8.0;
@@ -92,10 +116,28 @@ impl Mean {
 /// What is known of one step: its riser's position and its tread's height.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct Step {
-    /// World x of the riser face, m from where the body's centre started.
+    /// World x of the riser face as the front pair felt it, m from where the body's centre
+    /// started.
     pub riser_x: Mean,
+    /// The same as the rear pair felt it. The rear pair meets a riser a tread and a half of
+    /// odometry after the front pair did, and the front pair's next riser came between: its
+    /// contacts stand apart, and [`Step::face`] takes them only where the front pair felt none.
+    #[serde(default)]
+    pub rear_riser_x: Mean,
     /// Height of the tread above the floor the robot started on, m.
     pub tread_z: Mean,
+}
+
+impl Step {
+    /// The riser face's estimate: the front pair's contacts, or the rear pair's where the
+    /// front pair felt none (its contact missed, or a riser met after the rear pair slid back).
+    pub fn face(&self) -> &Mean {
+        if self.riser_x.n > 0 {
+            &self.riser_x
+        } else {
+            &self.rear_riser_x
+        }
+    }
 }
 
 /// One step's estimate in the terms of a staircase, each with its standard error, m; `None`
@@ -131,6 +173,12 @@ pub struct Proprioception {
     pub standing: [bool; 4],
     /// Each toe's vertical load (level frame, the ground pushing up positive), N.
     pub load: [f64; 4],
+    /// Each toe's horizontal force (level frame, the ground pushing forward positive), N.
+    pub traction: [f64; 4],
+    /// Whether the gait is a trot, whose strides fly: a cycle with no toe standing is then a
+    /// flight. In a bound, the pair that lifts off leaves the other on the ground with a few
+    /// newtons, the body rocking over it, not flying.
+    pub trotting: bool,
 }
 
 /// The estimator.
@@ -148,6 +196,12 @@ pub struct Terrain {
     steps: [Step; MAX_STEPS],
     /// Riser contacts and landings taken into the steps so far.
     measurements: u64,
+    /// The body's motion and the time of each of the last [`CARRY_CYCLES`] supported cycles
+    /// (a ring, `recent_next` the oldest), m and s.
+    recent: [(f64, f64); CARRY_CYCLES],
+    recent_next: usize,
+    /// How long no toe has stood, s.
+    flight_s: f64,
 }
 
 /// 0 for the front pair (legs 0 and 1), 1 for the rear.
@@ -167,6 +221,9 @@ impl Terrain {
             on: [0; 2],
             steps: [Step::default(); MAX_STEPS],
             measurements: 0,
+            recent: [(0.0, 0.0); CARRY_CYCLES],
+            recent_next: 0,
+            flight_s: 0.0,
         }
     }
 
@@ -190,23 +247,42 @@ impl Terrain {
         }
     }
 
-    /// One cycle of leg odometry.
+    /// One cycle of leg odometry: the body moves by minus the mean motion of the standing toes
+    /// that grip best, those with a traction ratio |Fx|/Fz within [`GRIP_MARGIN`] of the least
+    /// (a toe slides when that ratio reaches the friction coefficient, which is not known, so
+    /// the toes furthest from it are trusted); with none standing in a trot, a flight, by the
+    /// mean velocity of the last [`CARRY_CYCLES`] supported cycles, for at most
+    /// [`MAX_FLIGHT_S`]. With none standing in a bound, not at all.
     pub fn step(&mut self, p: &Proprioception) {
         let trusted: [bool; 4] = std::array::from_fn(|l| p.standing[l] && p.load[l] >= MIN_LOAD_N);
-        let (mut dx, mut n) = (0.0, 0u32);
         // Each toe from the body centre: a pitching body turns its hips about the centre.
         let q: [f64; 4] = std::array::from_fn(|l| p.toes[l].x + self.hip(l, p.pitch).x);
-        for l in 0..4 {
-            if trusted[l] && self.last_trusted[l] {
-                dx -= q[l] - self.last_q[l];
-                n += 1;
-            }
+        let both: [bool; 4] = std::array::from_fn(|l| trusted[l] && self.last_trusted[l]);
+        let ratio: [f64; 4] = std::array::from_fn(|l| p.traction[l].abs() / p.load[l]);
+        let least = (0..4).filter(|&l| both[l]).map(|l| ratio[l]).fold(f64::INFINITY, f64::min);
+        let (mut dx, mut n) = (0.0, 0u32);
+        for l in (0..4).filter(|&l| both[l] && ratio[l] <= least + GRIP_MARGIN) {
+            dx += self.last_q[l] - q[l];
+            n += 1;
         }
-        // With no toe standing (a trot's brief double flight), nothing is added: carrying a
-        // speed through measured 30 % too far on the simulated trot, whose toes keep touching
-        // with a few newtons there.
-        if n > 0 {
-            self.x += dx / f64::from(n);
+        let grip = (n > 0).then(|| dx / f64::from(n));
+        match grip {
+            Some(dx) => {
+                self.x += dx;
+                self.flight_s = 0.0;
+                self.recent[self.recent_next] = (dx, p.dt);
+                self.recent_next = (self.recent_next + 1) % CARRY_CYCLES;
+            }
+            None => {
+                self.flight_s += p.dt;
+                if p.trotting && self.flight_s <= MAX_FLIGHT_S {
+                    let (dx, dt) =
+                        self.recent.iter().fold((0.0, 0.0), |(x, t), r| (x + r.0, t + r.1));
+                    if dt > 0.0 {
+                        self.x += dx / dt * p.dt;
+                    }
+                }
+            }
         }
         self.last_q = q;
         self.last_trusted = trusted;
@@ -230,7 +306,12 @@ impl Terrain {
         let k = self.on[p] + 1;
         if k <= MAX_STEPS {
             let x = self.toe_x(leg, toes[leg], pitch) + TOE_RADIUS_M;
-            self.steps[k - 1].riser_x.add(x);
+            let step = &mut self.steps[k - 1];
+            if p == 0 {
+                step.riser_x.add(x)
+            } else {
+                step.rear_riser_x.add(x)
+            }
             self.measurements += 1;
         }
     }
@@ -329,7 +410,7 @@ impl Terrain {
     /// the tread's riser was never felt.
     pub fn nosing_limit(&self, leg: usize, pitch: f64, margin: f64) -> Option<f64> {
         let k = self.on[pair(leg)];
-        let nosing = self.steps.get(k.checked_sub(1)?)?.riser_x.value()?;
+        let nosing = self.steps.get(k.checked_sub(1)?)?.face().value()?;
         Some(nosing + margin - self.x - self.hip(leg, pitch).x)
     }
 
@@ -337,7 +418,7 @@ impl Terrain {
     /// pair is to climb next, as felt, m (negative: short of it). `None` while that riser was
     /// never felt.
     pub fn past_next_riser(&self, leg: usize, toe: Vec2, pitch: f64) -> Option<f64> {
-        let face = self.steps.get(self.on[pair(leg)])?.riser_x.value()?;
+        let face = self.steps.get(self.on[pair(leg)])?.face().value()?;
         Some(self.toe_x(leg, toe, pitch) - face)
     }
 
@@ -361,7 +442,7 @@ impl Terrain {
 
     /// The highest step anything was measured of (0 when none).
     pub fn known_steps(&self) -> usize {
-        self.steps.iter().rposition(|s| s.riser_x.n > 0 || s.tread_z.n > 0).map_or(0, |i| i + 1)
+        self.steps.iter().rposition(|s| s.face().n > 0 || s.tread_z.n > 0).map_or(0, |i| i + 1)
     }
 
     /// The body centre's world x from odometry, m.
@@ -372,7 +453,7 @@ impl Terrain {
     /// Step `k` (1-based) in terms of rise and run, if anything is known of it.
     pub fn estimate(&self, k: usize) -> Option<StepEstimate> {
         let s = self.steps.get(k.checked_sub(1)?)?;
-        if s.riser_x.n == 0 && s.tread_z.n == 0 {
+        if s.face().n == 0 && s.tread_z.n == 0 {
             return None;
         }
         let both = |a: &Mean, b: Option<&Mean>, f: fn(f64, f64) -> f64| match b {
@@ -385,11 +466,11 @@ impl Terrain {
         // The floor's height is known exactly: only this tread's error counts for step 1.
         let rise_sd =
             rise.and_then(|(_, a, b)| if k == 1 { a } else { a.zip(b).map(|(a, b)| a.hypot(b)) });
-        let run = both(&s.riser_x, self.steps.get(k).map(|n| &n.riser_x), |x, xn| xn - x);
+        let run = both(s.face(), self.steps.get(k).map(Step::face), |x, xn| xn - x);
         Some(StepEstimate {
             step: k,
-            riser_x: s.riser_x.value(),
-            riser_x_sd: s.riser_x.sd(),
+            riser_x: s.face().value(),
+            riser_x_sd: s.face().sd(),
             tread_z: s.tread_z.value(),
             tread_z_sd: s.tread_z.sd(),
             rise: rise.map(|r| r.0),
@@ -432,16 +513,27 @@ mod tests {
             for i in 1..=1000 {
                 let x = from + 0.3 * dt * f64::from(i);
                 let toes = [Vec2::new(0.1 - x, -0.22); 4];
-                let p = Proprioception { dt, toes, pitch: 0.0, standing: [true; 4], load };
+                let p = Proprioception {
+                    dt,
+                    toes,
+                    pitch: 0.0,
+                    standing: [true; 4],
+                    load,
+                    traction: [0.0; 4],
+                    trotting: true,
+                };
                 t.step(&p);
             }
         };
         walk(&mut t, 0.0, [20.0; 4]);
         // The first cycle has no last toe: 999 cycles of motion.
         assert!((t.body_x() - 0.2997).abs() < 1e-9, "{}", t.body_x());
-        // Unloaded toes count for nothing.
+        // Unloaded toes count for nothing: a flight, carried at the walk's velocity for
+        // MAX_FLIGHT_S (to within a cycle) and no further.
         walk(&mut t, 0.3, [0.0; 4]);
-        assert!((t.body_x() - 0.2997).abs() < 1e-9, "{}", t.body_x());
+        let carried = 0.2997 + 0.3 * MAX_FLIGHT_S;
+        assert!((t.body_x() - carried).abs() <= 0.3 * dt + 1e-9, "{}", t.body_x());
+        t.x = 0.2997;
         // A front toe stopped 0.05 ahead of its hip: the riser is there plus the toe radius.
         t.riser_contact(0, &[Vec2::new(0.05, -0.15); 4], &[20.0; 4], 0.0);
         let e = t.estimate(1).unwrap();
@@ -485,6 +577,69 @@ mod tests {
         assert_eq!((t.measurements(), t.known_steps()), (3, 2));
         assert_eq!(t.raw_step(2).map(|s| s.riser_x.n), Some(1));
         assert_eq!(t.raw_step(0), None);
+    }
+
+    #[test]
+    fn odometry_trusts_the_toe_that_grips_and_carries_the_velocity_through_a_flight() {
+        let hip_x = 0.21;
+        let mut t = Terrain::new(hip_x);
+        let (dt, v) = (1e-3, 0.3);
+        // The body walks at v on toes 0 and 3; toe 3 slides back 0.2 m/s in the world while
+        // the ground pushes it forward with 12 N on 20 N of load, toe 0 grips with 2 N.
+        let mut slid = 0.0;
+        for i in 0..200 {
+            let x = v * dt * f64::from(i);
+            slid += 0.2 * dt;
+            let mut toes = [Vec2::new(0.1 - x, -0.22); 4];
+            toes[3].x = 0.1 - x - slid;
+            let p = Proprioception {
+                dt,
+                toes,
+                pitch: 0.0,
+                standing: [true, false, false, true],
+                load: [20.0; 4],
+                traction: [-2.0, 0.0, 0.0, 12.0],
+                trotting: true,
+            };
+            t.step(&p);
+        }
+        let walked = v * dt * 199.0;
+        assert!((t.body_x() - walked).abs() < 1e-9, "{}", t.body_x());
+        // A flight of 0.1 s: the toes unloaded, the body carried on at v.
+        let flight = |t: &mut Terrain, ms: u32, trotting: bool| {
+            for _ in 0..ms {
+                let p = Proprioception {
+                    dt,
+                    toes: [Vec2::new(0.0, -0.2); 4],
+                    pitch: 0.0,
+                    standing: [true; 4],
+                    load: [1.0; 4],
+                    traction: [0.0; 4],
+                    trotting,
+                };
+                t.step(&p);
+            }
+        };
+        flight(&mut t, 100, true);
+        assert!((t.body_x() - walked - 0.1 * v).abs() < 1e-9, "{}", t.body_x());
+        // Lying on something: no further than MAX_FLIGHT_S carries it.
+        flight(&mut t, 1000, true);
+        // (To within the one cycle that the sum of the cycles' times rounds about.)
+        let carried = MAX_FLIGHT_S * v;
+        assert!((t.body_x() - walked - carried).abs() <= v * dt + 1e-9, "{}", t.body_x());
+        // In a bound, no toe standing is not a flight: nothing is carried.
+        let before = t.body_x();
+        t.step(&Proprioception {
+            dt,
+            toes: [Vec2::new(0.1, -0.22); 4],
+            pitch: 0.0,
+            standing: [true; 4],
+            load: [20.0; 4],
+            traction: [0.0; 4],
+            trotting: true,
+        });
+        flight(&mut t, 50, false);
+        assert_eq!(t.body_x(), before);
     }
 
     #[test]
@@ -539,12 +694,16 @@ mod tests {
         let brick = [front, front, Vec2::new(0.05, 0.15 + 0.05 - 0.52), Vec2::new(0.0, -0.22)];
         t.riser_contact(2, &brick, &[20.0; 4], 0.0);
         assert_eq!(t.standing_on(), [2, 1]);
-        assert_eq!(t.raw_step(2).map(|s| s.riser_x.n), Some(2));
+        assert_eq!(t.raw_step(2).map(|s| (s.riser_x.n, s.rear_riser_x.n)), Some((1, 1)));
         // A rear toe 0.07 above the floor, the rear pair off tread 1: riser 1's contact.
         let low = [front, front, Vec2::new(0.05, 0.07 - 0.52), Vec2::new(0.0, -0.22)];
         t.riser_contact(2, &low, &[20.0; 4], 0.0);
         assert_eq!(t.standing_on(), [2, 0]);
-        assert_eq!(t.raw_step(1).map(|s| s.riser_x.n), Some(2));
-        assert_eq!(t.raw_step(2).map(|s| s.riser_x.n), Some(2));
+        assert_eq!(t.raw_step(1).map(|s| (s.riser_x.n, s.rear_riser_x.n)), Some((1, 1)));
+        assert_eq!(t.raw_step(2).map(|s| (s.riser_x.n, s.rear_riser_x.n)), Some((1, 1)));
+        // The front pair's contacts are the face; the rear pair's only where the front felt none.
+        assert_eq!(t.raw_step(1).map(|s| s.face().value()), Some(Some(0.5)));
+        t.steps[2].rear_riser_x.add(1.0);
+        assert_eq!(t.raw_step(3).map(|s| s.face().value()), Some(Some(1.0)));
     }
 }

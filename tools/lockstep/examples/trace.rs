@@ -1,6 +1,7 @@
 //! A developer's trace of one lockstep climb: every `--every` ms the behavior's mode, the
-//! body's true pose and each toe's world position and contact, as tab-separated text, for
-//! looking at what a gait change does to one case of a survey.
+//! body's true pose, the body's x by the behavior's leg odometry (`odo_x`, from where it
+//! started) and each toe's world position and contact, as tab-separated text, for looking at
+//! what a gait change does to one case of a survey.
 //!
 //! `cargo run --release -p proprio-lockstep --example trace -- SCENARIO [GAIT] [EVERY_MS]`
 
@@ -15,7 +16,7 @@ fn main() -> Result<(), Box<dyn Error>> {
     let gait = args.get(1).map_or(support::config_dir().join("gait.toml"), Into::into);
     let every: u64 = args.get(2).map_or(Ok(10), |s| s.parse())?;
     let mut h = support::climb(&scenario, &gait)?;
-    println!("t\tmode\tx\tz\tpitch_deg\tvx\ttoes(x,z,contact)\tbody_contact");
+    println!("t\tmode\tx\todo_x\tz\tpitch_deg\tvx\ttoes(x,z,contact)\tbody_contact");
     let ticks = (scenario.run.duration_s * 1000.0) as u64;
     let mut final_at = None;
     for k in 0..ticks {
@@ -29,10 +30,11 @@ fn main() -> Result<(), Box<dyn Error>> {
                 .map(|t| format!("{:.3},{:.3},{:?}", t.position.x, t.position.y, t.kind))
                 .collect();
             println!(
-                "{:.3}\t{:?}\t{:.3}\t{:.3}\t{:.1}\t{:.2}\t{}\t{:?}",
+                "{:.3}\t{:?}\t{:.3}\t{:.3}\t{:.3}\t{:.1}\t{:.2}\t{}\t{:?}",
                 w.time_s,
                 h.controller().behavior().mode(),
                 b.x,
+                h.controller().behavior().terrain().body_x(),
                 b.z,
                 b.pitch.to_degrees(),
                 b.vx,

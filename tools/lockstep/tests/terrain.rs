@@ -1,6 +1,6 @@
 //! The staircase as the legs feel it (`proprio_terrain`, through the behavior), against the
 //! simulated staircase on three stair sizes: the first two steps' rise within 2.5 cm and run
-//! within 4 cm (measured on the default gait: rise within 2.1 cm, run within 3.0 cm;
+//! within 5 cm (measured on the default gait: rise within 0.6 cm, run within 3.6 cm;
 //! docs/climb.md §The staircase as felt).
 
 // Test code: a failed unwrap is a failed test (clippy.toml covers only `#[test]` and
@@ -34,12 +34,13 @@ fn rise_and_run_of_the_first_two_steps_are_felt_within_centimetres() {
             let e = terrain.estimate(k).unwrap();
             let (r, n) = (e.rise.unwrap(), e.run.unwrap());
             assert!((r - rise).abs() <= 0.025, "{rise} × {run}, step {k}: rise {r}");
-            // The run from leg odometry, which drifts under the bounds: measured 1.9–5.1 cm
+            // The run from leg odometry, which drifts under the bounds: measured 0.0–3.6 cm
             // long on these (docs/climb.md §The staircase as felt).
-            assert!((n - run).abs() <= 0.06, "{rise} × {run}, step {k}: run {n}");
+            assert!((n - run).abs() <= 0.05, "{rise} × {run}, step {k}: run {n}");
             // Each riser was felt by both pairs, each tread stood on by both.
             let raw = terrain.raw_step(k).unwrap();
-            assert!(raw.riser_x.n >= 2 && raw.tread_z.n >= 2, "{rise} × {run}: {raw:?}");
+            assert!(raw.riser_x.n >= 1 && raw.rear_riser_x.n >= 1, "{rise} × {run}: {raw:?}");
+            assert!(raw.tread_z.n >= 2, "{rise} × {run}: {raw:?}");
         }
         // The last `terrain` message says what the estimator holds.
         let m = h.controller().terrain();
