@@ -125,6 +125,8 @@ pub struct Bound {
     settle_depth: [Option<f64>; 4],
     /// Each bounding leg's recovery, by its side (`leg.index() % 2`).
     recovery: [Option<Recovery>; 2],
+    /// Each bounding leg's touchdown x (level hip frame): `land_x` unless [`Bound::aim`]ed.
+    land_x: [f64; 4],
 }
 
 impl Bound {
@@ -137,7 +139,23 @@ impl Bound {
             from,
             settle_depth: [None; 4],
             recovery: [None; 2],
+            land_x: [config.land_x; 4],
         }
+    }
+
+    /// Aims `leg`'s touchdown at `x` (level hip frame), kept within `land_shift_max` of
+    /// `land_x`; before its extension starts only (a toe that has landed stays where it is).
+    pub fn aim(&mut self, leg: Leg, x: f64, t: f64) {
+        let c = &self.config;
+        if self.pair.contains(leg) && t < self.timeline.settle {
+            self.land_x[leg.index()] =
+                x.clamp(c.land_x - c.land_shift_max, c.land_x + c.land_shift_max);
+        }
+    }
+
+    /// Where `leg`'s touchdown is aimed, x in the level hip frame.
+    pub fn land_x(&self, leg: Leg) -> f64 {
+        self.land_x[leg.index()]
     }
 
     pub fn timeline(&self) -> &Timeline {
@@ -275,7 +293,7 @@ impl Bound {
         }
         let retracted = Vec2::new(c.start_x, -c.retract_length);
         let swing = Vec2::new(c.swing_x, -c.swing_depth);
-        let land = Vec2::new(c.land_x, -c.land_depth);
+        let land = Vec2::new(self.land_x[l], -c.land_depth);
         let mut extend_force = 0.0;
         let (toe, extend_pwm) = match tl.phase(t) {
             BoundPhase::Gather => (blend(self.from[l], start, t / tl.push), 0.0),
@@ -292,7 +310,7 @@ impl Bound {
             }
             BoundPhase::Settle | BoundPhase::Done => {
                 let depth = self.settle_depth[l].unwrap_or(c.land_depth);
-                let land = Vec2::new(c.land_x, -depth);
+                let land = Vec2::new(self.land_x[l], -depth);
                 return LegTarget { impedance: self.stance(0.0), ..LegTarget::at(land, gains) };
             }
         };
@@ -341,7 +359,7 @@ fn other_diagonal(hit: Leg, leg: Leg) -> bool {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use proprio_gait::GaitConfig;
+    use proprio_gait::{BoundConfig, GaitConfig};
 
     fn gait() -> GaitConfig {
         let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../config/gait.toml");
@@ -398,6 +416,28 @@ mod tests {
             assert!((before - lifted - recover.lift).abs() < 1e-6, "{leg:?}: {before} {lifted}");
         }
         assert!(!bound.done(done) && bound.done(done + bound.config.settle_ms * 1e-3));
+    }
+
+    #[test]
+    fn an_aimed_touchdown_is_clamped_and_kept_once_landed() {
+        let g = gait();
+        let config = BoundConfig { land_shift_max: 0.05, ..g.climb.bound_front };
+        let mut bound = Bound::new(Pair::Front, config, g.climb.recover, [Vec2::zeros(); 4]);
+        let tl = *bound.timeline();
+        let mid_extend = (tl.extend + tl.settle) / 2.0;
+        bound.aim(Leg::FrontLeft, config.land_x - 0.03, mid_extend);
+        bound.aim(Leg::FrontRight, config.land_x + 0.2, mid_extend);
+        bound.aim(Leg::RearLeft, 0.0, mid_extend);
+        assert!((bound.land_x(Leg::FrontLeft) - (config.land_x - 0.03)).abs() < 1e-12);
+        assert!((bound.land_x(Leg::FrontRight) - (config.land_x + 0.05)).abs() < 1e-12);
+        assert_eq!(bound.land_x(Leg::RearLeft), config.land_x, "a supporting leg is not aimed");
+        // The extension heads for the aim; after touchdown the aim no longer moves.
+        let end = bound.target(Leg::FrontLeft, tl.settle - 1e-6, 0.0).toe.x;
+        assert!((end - (config.land_x - 0.03)).abs() < 1e-3, "{end}");
+        bound.aim(Leg::FrontLeft, config.land_x, tl.settle + 0.01);
+        assert!((bound.land_x(Leg::FrontLeft) - (config.land_x - 0.03)).abs() < 1e-12);
+        let settled = bound.target(Leg::FrontLeft, tl.settle + 0.1, 0.0).toe.x;
+        assert!((settled - (config.land_x - 0.03)).abs() < 1e-12, "{settled}");
     }
 
     #[test]

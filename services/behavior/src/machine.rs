@@ -1,6 +1,6 @@
 //! The mode state machine (see the crate docs) and the status it publishes.
 
-use crate::bound::{Bound, Pair};
+use crate::bound::{Bound, BoundPhase, Pair};
 use crate::footing::Footing;
 use crate::legs::{leg_pwm, LegTarget, Supply};
 use proprio_bus::{
@@ -482,6 +482,10 @@ impl Behavior {
                         return;
                     }
                 }
+                if bound.timeline().phase(gait_t) == BoundPhase::Extend {
+                    self.aim_landing(&mut bound, gait_t, pitch);
+                    self.bound = Some(bound);
+                }
                 if bound.done(gait_t) {
                     let before = self.terrain.standing_on()[0];
                     let on =
@@ -670,6 +674,35 @@ impl Behavior {
         let [front, rear] = self.terrain.standing_on();
         let next = if pair == Pair::Front { front + 1 } else { rear + 1 };
         (1..=next).rev().find_map(|k| self.terrain.estimate(k).and_then(|e| e.rise))
+    }
+
+    /// The felt run of the tread `pair` lands on next: the rear pair's was measured when the
+    /// front pair felt the riser after it; the front pair has only the steps below. `None`
+    /// before any run was felt.
+    fn felt_run(&self, pair: Pair) -> Option<f64> {
+        let [front, rear] = self.terrain.standing_on();
+        let next = if pair == Pair::Front { front + 1 } else { rear + 1 };
+        (1..=next).rev().find_map(|k| self.terrain.estimate(k).and_then(|e| e.run))
+    }
+
+    /// In the bound's extension, aims each bounding leg's touchdown `land_run_fraction` of the
+    /// felt run past the felt face of the tread it lands on, anew each cycle as the body moves
+    /// (nothing while either is unknown: `land_x` stays, the cautious default).
+    fn aim_landing(&self, bound: &mut Bound, gait_t: f64, pitch: f64) {
+        let config = match bound.pair {
+            Pair::Front => &self.climb.bound_front,
+            Pair::Rear => &self.climb.bound_rear,
+        };
+        if config.land_run_fraction <= 0.0 {
+            return;
+        }
+        let Some(run) = self.felt_run(bound.pair) else { return };
+        let pair = bound.pair;
+        for leg in Leg::ALL.into_iter().filter(|&l| pair.contains(l)) {
+            if let Some(face) = self.terrain.next_riser_ahead(leg.index(), pitch) {
+                bound.aim(leg, face + config.land_run_fraction * run, gait_t);
+            }
+        }
     }
 
     /// The target of `leg` at gait time `t`, filling its part of `status`.

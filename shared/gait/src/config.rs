@@ -292,6 +292,8 @@ impl BoundConfig {
         {
             c.within(&key(name), m, -0.2, 0.2);
         }
+        c.within(&key("land_run_fraction"), self.land_run_fraction, 0.0, 1.0);
+        c.within(&key("land_shift_max"), self.land_shift_max, 0.0, 0.2);
         c.within(&key("push_pwm"), self.push_pwm, 0.0, 1.0);
         c.within(&key("push_force"), self.push_force, 0.0, 200.0);
         c.within(&key("push_rise_gain"), self.push_rise_gain, 0.0, 2.0);
@@ -435,6 +437,12 @@ pub struct BoundConfig {
     pub extend_ms: f64,
     pub land_x: f64,
     pub land_depth: f64,
+    /// With `land_run_fraction` above 0, the touchdown is aimed that fraction of the felt run
+    /// past the felt face of the tread landed on (0.5: its middle), at the swing's end from the
+    /// body's odometry, and `land_x` is the cautious default before a run was felt; the aim
+    /// stays within `land_shift_max` m of `land_x`. 0: always `land_x`.
+    pub land_run_fraction: f64,
+    pub land_shift_max: f64,
     /// Settle on the new tread before the next phase, standing `settle_preload` m deeper than
     /// where the toe met it (at most `land_depth`).
     pub settle_ms: f64,

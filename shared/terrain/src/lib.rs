@@ -418,8 +418,15 @@ impl Terrain {
     /// pair is to climb next, as felt, m (negative: short of it). `None` while that riser was
     /// never felt.
     pub fn past_next_riser(&self, leg: usize, toe: Vec2, pitch: f64) -> Option<f64> {
+        Some(toe.x - self.next_riser_ahead(leg, pitch)?)
+    }
+
+    /// The felt face of the riser `leg`'s pair climbs next, as an x in the level hip frame of
+    /// `leg` at body pitch `pitch`, m (negative: behind the hip). `None` while it was never
+    /// felt.
+    pub fn next_riser_ahead(&self, leg: usize, pitch: f64) -> Option<f64> {
         let face = self.steps.get(self.on[pair(leg)])?.face().value()?;
-        Some(self.toe_x(leg, toe, pitch) - face)
+        Some(face - self.x - self.hip(leg, pitch).x)
     }
 
     /// Whether the toe of `leg` at `toe` (level frame) stands within `tolerance` m of where a toe
@@ -561,8 +568,12 @@ mod tests {
         // The rear pair's next riser is step 1's: a rear toe 0.02 past its face.
         let past = t.past_next_riser(2, Vec2::new(riser + 0.02 - t.body_x() + hip_x, 0.0), 0.0);
         assert!((past.unwrap() - 0.02).abs() < 1e-9, "{past:?}");
+        // The same face in the rear hip's level frame.
+        let ahead = t.next_riser_ahead(2, 0.0).unwrap();
+        assert!((ahead - (riser - t.body_x() + hip_x)).abs() < 1e-9, "{ahead}");
         // Step 2's riser is not felt yet.
         assert_eq!(t.past_next_riser(0, Vec2::new(0.0, 0.0), 0.0), None);
+        assert_eq!(t.next_riser_ahead(0, 0.0), None);
         // A riser and a tread taken; the landings that climbed nothing are no measurement.
         assert_eq!((t.measurements(), t.known_steps()), (2, 1));
         // The next riser 0.26 further gives the first step's run: the front toe meets it
