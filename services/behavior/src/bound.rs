@@ -144,7 +144,7 @@ impl Bound {
     }
 
     /// Aims `leg`'s touchdown at `x` (level hip frame), kept within `land_shift_max` of
-    /// `land_x`; before its extension starts only (a toe that has landed stays where it is).
+    /// `land_x`; until its touchdown, the settle's start (a toe that has landed stays where it is).
     pub fn aim(&mut self, leg: Leg, x: f64, t: f64) {
         let c = &self.config;
         if self.pair.contains(leg) && t < self.timeline.settle {

@@ -12,7 +12,7 @@ use proprio_gait::{
     ClimbConfig, GaitConfig, GaitError, Gaits, Leg, RampError, SpeedRamp, StairDetection, Trot,
 };
 use proprio_model::{leg_to_level, LegKinematics, LegParams, Vec2};
-use proprio_terrain::{Proprioception, Terrain};
+use proprio_terrain::{Proprioception, StepEstimate, Terrain};
 use proprio_wire::Status;
 
 /// What the behavior is asked to do.
@@ -671,18 +671,21 @@ impl Behavior {
     /// front pair landed on it; the front pair has only the steps below (stairs repeat their
     /// rise). `None` before any tread was felt.
     fn felt_rise(&self, pair: Pair) -> Option<f64> {
-        let [front, rear] = self.terrain.standing_on();
-        let next = if pair == Pair::Front { front + 1 } else { rear + 1 };
-        (1..=next).rev().find_map(|k| self.terrain.estimate(k).and_then(|e| e.rise))
+        self.felt(pair, |e| e.rise)
     }
 
     /// The felt run of the tread `pair` lands on next: the rear pair's was measured when the
     /// front pair felt the riser after it; the front pair has only the steps below. `None`
     /// before any run was felt.
     fn felt_run(&self, pair: Pair) -> Option<f64> {
+        self.felt(pair, |e| e.run)
+    }
+
+    /// `of` the step `pair` climbs next, else of the highest step below it where it is known.
+    fn felt(&self, pair: Pair, of: fn(&StepEstimate) -> Option<f64>) -> Option<f64> {
         let [front, rear] = self.terrain.standing_on();
         let next = if pair == Pair::Front { front + 1 } else { rear + 1 };
-        (1..=next).rev().find_map(|k| self.terrain.estimate(k).and_then(|e| e.run))
+        (1..=next).rev().find_map(|k| self.terrain.estimate(k).as_ref().and_then(of))
     }
 
     /// In the bound's extension, aims each bounding leg's touchdown `land_run_fraction` of the

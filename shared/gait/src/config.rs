@@ -438,8 +438,8 @@ pub struct BoundConfig {
     pub land_x: f64,
     pub land_depth: f64,
     /// With `land_run_fraction` above 0, the touchdown is aimed that fraction of the felt run
-    /// past the felt face of the tread landed on (0.5: its middle), at the swing's end from the
-    /// body's odometry, and `land_x` is the cautious default before a run was felt; the aim
+    /// past the felt face of the tread landed on (0.5: its middle), in each cycle of the
+    /// extension from the body's odometry, and `land_x` is the cautious default before a run was felt; the aim
     /// stays within `land_shift_max` m of `land_x`. 0: always `land_x`.
     pub land_run_fraction: f64,
     pub land_shift_max: f64,

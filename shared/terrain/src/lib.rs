@@ -12,8 +12,8 @@
 //! - **Leg odometry** ([`Terrain::step`]): a standing, loaded toe that grips does not move in
 //!   the world, so the body's centre moves by minus the motion of the toe relative to it (the
 //!   toe in the level frame plus its hip's `±hip_x·cos(pitch)`). Of the toes that stood in
-//!   this cycle and the last, the one with the least traction ratio |Fx|/Fz (the momentum
-//!   observer's toe force) is taken: a toe slides once that ratio reaches the friction
+//!   this cycle and the last, those within [`GRIP_MARGIN`] of the least traction ratio |Fx|/Fz
+//!   (the momentum observer's toe force) are averaged: a toe slides once that ratio reaches the friction
 //!   coefficient, and on the stairs a front toe landed near a nosing slides back several
 //!   centimetres while it carries load. In a trot's flight (no toe standing) the body keeps the
 //!   mean velocity of the last supported cycles ([`CARRY_CYCLES`]), as a ballistic body does.
